@@ -1,0 +1,1 @@
+"""ROS-free building blocks shared by both systems of the paper."""

@@ -1,0 +1,51 @@
+"""Read ROS 2 params files (``--params-file``) without ROS, for offline runs that must match the graph.
+
+The format is ``{node_name: {ros__parameters: {...}}}``; nested mappings flatten to dotted names, and a
+``/**`` section applies to every node, as in rcl's parser. Node names may carry a leading ``/``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from hadamard_contact_ros.params.errors import ParameterError
+
+
+def _flatten(d: dict[str, Any], prefix: str = '') -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f'{prefix}{k}.'))
+        else:
+            out[f'{prefix}{k}'] = v
+    return out
+
+
+def load_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
+    """All node sections of a params file as ``{node_name: {param: value}}`` (names without ``/``)."""
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ParameterError(f'params file {path} does not exist') from None
+    except yaml.YAMLError as e:
+        raise ParameterError(f'params file {path} is not valid YAML: {e}') from None
+    if not isinstance(doc, dict):
+        raise ParameterError(f'params file {path}: expected a mapping of node names at the top')
+    out: dict[str, dict[str, Any]] = {}
+    for node, section in doc.items():
+        if not isinstance(section, dict) or 'ros__parameters' not in section:
+            raise ParameterError(f'params file {path}: section {node!r} has no ros__parameters')
+        out[str(node).lstrip('/')] = _flatten(section['ros__parameters'] or {})
+    return out
+
+
+def node_params(path: str | Path, node_name: str) -> dict[str, Any]:
+    """Parameters that node ``node_name`` gets from ``path``: the ``/**`` section, then its own."""
+    sections = load_params_file(path)
+    merged = dict(sections.get('**', {}))
+    merged.update(sections.get(node_name.lstrip('/'), {}))
+    return merged

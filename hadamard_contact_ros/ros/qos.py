@@ -1,0 +1,22 @@
+"""QoS profiles of the loop.
+
+Loop topics are reliable and volatile with a keep-last depth that covers a delay FIFO and the recorder's
+lag; the recorder subscribes keep-all so that nothing it is offered is dropped on its side. ``/clock`` is
+best effort (nothing in the loop depends on it; rclpy's own time source subscribes best effort, depth 1).
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+LOOP_DEPTH = 1000
+
+LOOP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LOOP_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                  durability=DurabilityPolicy.VOLATILE)
+"""Every message that flows in the lockstep loop, and the modal diagnostics."""
+
+CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+                   durability=DurabilityPolicy.VOLATILE)
+
+RECORDER = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
