@@ -1,0 +1,24 @@
+"""Bag tooling: rosbag2 (metadata version 9, Jazzy) bags written and read with rosbags, without ROS.
+
+* :mod:`.writer`: :class:`BagWriter` ``(path, storage='mcap'|'sqlite3', compression=None|'zstd', ...)`` with
+  ``add_connection(topic, msgtype, qos=None, type_hash=None) -> Connection``,
+  ``write(conn, timestamp_ns, data)`` (raw CDR), ``flush()``, ``close()``; a context manager.
+* :mod:`.reader`: :func:`open_bag`, :func:`read_messages`, :func:`bag_info`.
+* :mod:`.typestore`: :func:`serialize`, :func:`deserialize`, :func:`type_hash` (RIHS01),
+  :func:`message_definition`, via ``get_typestore(Stores.ROS2_JAZZY)``.
+* :mod:`.metadata`: the typed dicts of metadata.yaml and :func:`make_qos` for offered QoS profiles.
+* Nodes (need rclpy): ``recorder_node`` (``bag_recorder``) and ``player_node`` (``bag_player``).
+"""
+
+from hadamard_contact_ros.bag.enums import Compression, CompressionMode, Storage
+from hadamard_contact_ros.bag.errors import (BagCorruptError, BagError, BagExistsError, BagNotFoundError,
+                                             BagWriteError, NotABagError, UnknownStorageError, UnknownTypeError)
+from hadamard_contact_ros.bag.metadata import make_qos
+from hadamard_contact_ros.bag.reader import BagInfo, BagReader, TopicInfo, bag_info, open_bag, read_messages
+from hadamard_contact_ros.bag.typestore import deserialize, message_definition, serialize, type_hash
+from hadamard_contact_ros.bag.writer import BagWriter, Connection
+
+__all__ = ['BagCorruptError', 'BagError', 'BagExistsError', 'BagInfo', 'BagNotFoundError', 'BagReader',
+           'BagWriteError', 'BagWriter', 'Compression', 'CompressionMode', 'Connection', 'NotABagError',
+           'Storage', 'TopicInfo', 'UnknownStorageError', 'UnknownTypeError', 'bag_info', 'deserialize',
+           'make_qos', 'message_definition', 'open_bag', 'read_messages', 'serialize', 'type_hash']

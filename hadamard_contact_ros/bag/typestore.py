@@ -1,0 +1,122 @@
+"""Message types without ROS: the rosbags Jazzy typestore.
+
+* :func:`serialize` / :func:`deserialize`: CDR bytes <-> message objects (rosbags dataclasses), the same
+  bytes rclpy puts on the wire (little-endian CDR with the 4-byte encapsulation header).
+* :func:`type_hash`: the RIHS01 type description hash. rosbags computes it from the definitions; it equals
+  the ``topic_type_hash`` rclpy reports in ``get_publishers_info_by_topic`` for the Jazzy interfaces
+  (checked in test/test_bag_library.py against rclpy when it is importable).
+* :func:`message_definition`: the ``ros2msg`` text (main type, then ``====`` separated ``MSG:`` blocks of
+  every dependency) that rosbag2 stores as the mcap schema and in the sqlite3 ``message_definitions`` table.
+
+Types outside the typestore can be added with :func:`register_msg` (the .msg text).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+from rosbags.typesys.base import Nodetype
+from rosbags.typesys.store import Typestore
+
+from hadamard_contact_ros.bag.errors import UnknownTypeError
+
+
+@lru_cache(maxsize=1)
+def typestore() -> Typestore:
+    """The process-wide Jazzy typestore (types registered with :func:`register_msg` are added to it)."""
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def normalize_msgtype(msgtype: str) -> str:
+    """``pkg/msg/Name`` (the form rosbag2 stores); ``pkg/Name`` is accepted and expanded."""
+    parts = msgtype.split('/')
+    if len(parts) == 2:
+        return f'{parts[0]}/msg/{parts[1]}'
+    return msgtype
+
+
+def has_type(msgtype: str) -> bool:
+    return normalize_msgtype(msgtype) in typestore().fielddefs
+
+
+def _require(msgtype: str) -> str:
+    name = normalize_msgtype(msgtype)
+    if name not in typestore().fielddefs:
+        raise UnknownTypeError(
+            f'message type {msgtype!r} is not in the rosbags Jazzy typestore; register its .msg text with '
+            f'hadamard_contact_ros.bag.typestore.register_msg() or pass msgdef= and type_hash=')
+    return name
+
+
+def register_msg(msgtype: str, text: str) -> None:
+    """Add a message type from its .msg text (dependencies must be known or registered first)."""
+    typestore().register(get_types_from_msg(text, normalize_msgtype(msgtype)))
+
+
+def type_hash(msgtype: str) -> str:
+    """``RIHS01_<sha256 hex>`` of ``msgtype``."""
+    return typestore().hash_rihs01(_require(msgtype))
+
+
+def message_definition(msgtype: str) -> str:
+    """The concatenated ``ros2msg`` definition text of ``msgtype``."""
+    text, _ = typestore().generate_msgdef(_require(msgtype), ros_version=2)
+    return text
+
+
+def message_class(msgtype: str) -> type:
+    """The rosbags dataclass of ``msgtype`` (construct messages with it)."""
+    return typestore().types[_require(msgtype)]
+
+
+def _build(msgtype: str, value: Any) -> Any:
+    """Turn a nested dict into the typestore's dataclass; objects of the right class pass through."""
+    store = typestore()
+    cls = store.types[msgtype]
+    if not isinstance(value, Mapping):
+        return value
+    fields = dict(store.fielddefs[msgtype][1])
+    kwargs = {}
+    for fname, fdef in fields.items():
+        if fname not in value:
+            raise UnknownTypeError(f'{msgtype}: field {fname!r} missing from the dict; give every field '
+                                   f'({", ".join(fields)})')
+        kwargs[fname] = _build_field(fdef, value[fname])
+    extra = set(value) - set(fields)
+    if extra:
+        raise UnknownTypeError(f'{msgtype}: unknown field(s) {sorted(extra)}; fields are {", ".join(fields)}')
+    return cls(**kwargs)
+
+
+def _build_field(fdef: Any, value: Any) -> Any:
+    # fdef is (Nodetype, spec): BASE (name, bound), NAME (msgtype), ARRAY/SEQUENCE ((inner), size)
+    kind, spec = fdef
+    if kind == Nodetype.NAME:  # a nested message
+        return _build(spec, value)
+    if kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+        inner, _ = spec
+        if inner[0] == Nodetype.NAME:
+            return [_build(inner[1], v) for v in value]
+        base = inner[1][0]
+        dtypes = {'bool': np.bool_, 'int8': np.int8, 'uint8': np.uint8, 'byte': np.uint8, 'char': np.uint8,
+                  'int16': np.int16, 'uint16': np.uint16, 'int32': np.int32, 'uint32': np.uint32,
+                  'int64': np.int64, 'uint64': np.uint64, 'float32': np.float32, 'float64': np.float64}
+        if base in dtypes:
+            return np.asarray(value, dtype=dtypes[base])
+        return list(value)
+    return value
+
+
+def serialize(msg: Any, msgtype: str) -> bytes:
+    """CDR bytes of ``msg``: a typestore dataclass instance or a nested dict of its fields."""
+    name = _require(msgtype)
+    return bytes(typestore().serialize_cdr(_build(name, msg), name))
+
+
+def deserialize(data: bytes | memoryview, msgtype: str) -> Any:
+    """The typestore dataclass of CDR bytes ``data``."""
+    return typestore().deserialize_cdr(bytes(data), _require(msgtype))
