@@ -8,6 +8,10 @@ the unit, the range or the choices and a description. From that one declaration:
 * offline code (``simulate``, tests) builds the same dataclass from a YAML params file;
 * :func:`validate` checks ranges and cross-field rules (a ``_check`` method on the dataclass) the same way
   in both places.
+
+Kinds follow the default's type: ``float``, ``int``, ``bool``, ``str`` and ``tuple`` (a list of strings,
+a ROS ``string[]`` parameter; the default is a tuple because dataclass defaults must be immutable, and
+values given as lists are stored as tuples).
 """
 
 from __future__ import annotations
@@ -42,6 +46,8 @@ class Spec:
             return 'one of ' + ', '.join(repr(c) for c in self.choices)
         if self.kind is bool:
             return 'true or false'
+        if self.kind is tuple:
+            return "a list of strings, e.g. ['/a', '/b']"
         lo = '-inf' if self.low is None else f'{self.low:g}'
         hi = 'inf' if self.high is None else f'{self.high:g}'
         unit = f' {self.unit}' if self.unit else ''
@@ -62,6 +68,12 @@ class Spec:
         elif self.kind is bool:
             if not isinstance(v, bool):
                 raise ParameterError(f'{self.name}={value!r}: expected true or false')
+        elif self.kind is tuple:
+            if v is None:  # a ROS string[] parameter set to [] arrives as NOT_SET
+                return ()
+            if isinstance(v, str) or not isinstance(v, (list, tuple)) or not all(isinstance(x, str) for x in v):
+                raise ParameterError(f'{self.name}={value!r}: expected {self.range_text()}')
+            return tuple(v)
         elif self.kind is str:
             if not isinstance(v, str):
                 raise ParameterError(f'{self.name}={value!r}: expected a string, {self.range_text()}')

@@ -26,7 +26,8 @@ from hadamard_contact_ros.params.spec import Spec, specs, validate
 T = TypeVar('T')
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
-          bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING}
+          bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
+          tuple: ParameterType.PARAMETER_STRING_ARRAY}
 _INT_LIMIT = 2**62
 
 
@@ -56,12 +57,17 @@ class DeclaredParams(Generic[T]):
         self._specs = {prefix + s.name: s for s in specs(cls)}
         kwargs = {}
         for name, s in self._specs.items():
+            default = s.default
+            if s.kind is tuple:
+                # rclpy cannot infer string[] from an empty list: declare the type instead (value NOT_SET).
+                default = list(s.default) if s.default else Parameter.Type.STRING_ARRAY
             try:
-                p = node.declare_parameter(name, s.default, descriptor(s, name))
+                p = node.declare_parameter(name, default, descriptor(s, name))
             except InvalidParameterValueException as e:
                 raise ParameterError(f'{name}={_value_of(e)}: out of range, expected {s.range_text()}') from None
             except InvalidParameterTypeException:
-                hint = ' (write a float such as 900.0, not 900)' if s.kind is float else ''
+                hint = {float: ' (write a float such as 900.0, not 900)',
+                        tuple: " (write a list such as \"['/a', '/b']\")"}.get(s.kind, '')
                 raise ParameterError(f'{name}: wrong type, expected {s.range_text()}{hint}') from None
             kwargs[name[len(prefix):]] = s.check(p.value)
         self.value: T = validate(cls(**kwargs))

@@ -9,13 +9,22 @@
 * A node ends the process by setting ``done`` (and ``exit_code``); SIGINT/SIGTERM end it with code 0.
   Before exit, each publisher waits (bounded) until its reliable samples are acknowledged, so a plant's
   last state is delivered before the process goes.
+* A factory that raises :class:`StartupError` (e.g. a bag that cannot be opened) ends the process with
+  its ``exit_code`` (default 1) and its message as one line on stderr, like a parameter error.
+* ``extra``: a function adding the node's own CLI options (before ``--ros-args``) to the parser; then each
+  factory is called with the parsed :class:`argparse.Namespace`.
+* ``drain_on_signal``: SIGINT/SIGTERM do not shut rclpy down at once; the executor keeps spinning until
+  every node that has a ``drained()`` method returns True (bounded by ``drain_timeout``), so a recorder
+  takes the messages already queued for it before closing. A second signal stops at once.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import time
 from collections.abc import Callable, Sequence
 
 import rclpy
@@ -26,7 +35,30 @@ from rclpy.utilities import remove_ros_args
 
 from hadamard_contact_ros.params.errors import ParameterError
 
-NodeFactory = Callable[[], Node]
+NodeFactory = Callable[..., Node]
+
+
+class StartupError(Exception):
+    """A node cannot start; the message is the one line printed, ``exit_code`` the process's code."""
+
+    def __init__(self, message: str, exit_code: int = 1) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+class _SignalLatch:
+    """Records SIGINT/SIGTERM instead of raising, for a draining shutdown."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self._old = {sig: signal.signal(sig, self._on) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def _on(self, signum: int, frame: object) -> None:
+        self.count += 1
+
+    def restore(self) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
 
 
 def make_executor(kind: str):
@@ -50,7 +82,8 @@ def parse_own_args(argv: Sequence[str], prog: str, extra: Callable[[argparse.Arg
     return parser.parse_args(list(remove_ros_args(list(argv)))[1:])
 
 
-def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 0.1) -> int:
+def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 0.1,
+               latch: _SignalLatch | None = None, drain_timeout: float = 5.0) -> int:
     """Spin until every node that can finish is done, or until shutdown. Returns the exit code."""
     executor = make_executor(executor_kind)
     for n in nodes:
@@ -60,9 +93,15 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
         while rclpy.ok():
             if finishing and all(n.done for n in finishing):
                 break
-            executor.spin_once(timeout_sec=spin_timeout)
+            if latch is not None and latch.count:
+                _drain(executor, nodes, latch, drain_timeout)
+                break
+            executor.spin_once(timeout_sec=spin_timeout if latch is None else min(spin_timeout, 0.05))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    finally:
+        if latch is not None:
+            latch.restore()
     code = max([int(getattr(n, 'exit_code', 0)) for n in nodes] + [0])
     for n in nodes:
         close = getattr(n, 'close', None)
@@ -88,27 +127,52 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
     return code
 
 
-def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, prog: str | None = None) -> int:
+def _drain(executor, nodes: Sequence[Node], latch: _SignalLatch, timeout: float) -> None:
+    """Spin until every node with ``drained()`` says so, the timeout passes, or a second signal comes."""
+    draining = [n for n in nodes if hasattr(n, 'drained')]
+    end = time.monotonic() + timeout
+    while rclpy.ok() and latch.count < 2 and time.monotonic() < end:
+        if all(n.drained() for n in draining):
+            return
+        executor.spin_once(timeout_sec=0.02)
+
+
+def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, prog: str | None = None,
+        extra: Callable[[argparse.ArgumentParser], None] | None = None, drain_on_signal: bool = False) -> int:
     """Create the nodes from ``factories`` in one process and spin them; see the module doc."""
     argv = list(sys.argv if argv is None else argv)
     prog = prog or os.path.basename(argv[0] if argv else 'node')
-    opts = parse_own_args(argv, prog)
-    rclpy.init(args=argv)
+    opts = parse_own_args(argv, prog, extra)
+    latch = None
+    if drain_on_signal:
+        from rclpy.signals import SignalHandlerOptions
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        latch = _SignalLatch()
+    else:
+        rclpy.init(args=argv)
     nodes: list[Node] = []
     try:
         for f in factories:
-            nodes.append(f())
-    except ParameterError as e:
-        print(f'{prog}: parameter error: {e}', file=sys.stderr)
+            nodes.append(f(opts) if extra is not None else f())
+    except (ParameterError, StartupError) as e:
+        if isinstance(e, ParameterError):
+            print(f'{prog}: parameter error: {e}', file=sys.stderr)
+            code = 2
+        else:
+            print(f'{prog}: {e}', file=sys.stderr)
+            code = e.exit_code
         for n in nodes:
             n.destroy_node()
+        if latch is not None:
+            latch.restore()
         rclpy.try_shutdown()
-        return 2
-    return spin_nodes(nodes, opts.executor)
+        return code
+    return spin_nodes(nodes, opts.executor, latch=latch)
 
 
-def main_of(factory: NodeFactory) -> Callable[[], None]:
-    """A console-script entry point for one node."""
+def main_of(factory: NodeFactory, extra: Callable[[argparse.ArgumentParser], None] | None = None,
+            drain_on_signal: bool = False) -> Callable[[], None]:
+    """A console-script entry point for one node (see :func:`run` for ``extra`` and ``drain_on_signal``)."""
     def main() -> None:
-        sys.exit(run([factory]))
+        sys.exit(run([factory], extra=extra, drain_on_signal=drain_on_signal))
     return main
