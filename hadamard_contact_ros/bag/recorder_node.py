@@ -211,7 +211,7 @@ class BagRecorder(Node):
               f'(lost {self.lost})', flush=True)
 
 
-main = main_of(BagRecorder, drain_on_signal=True)
+main = main_of(BagRecorder, drain_on_signal=True, prog='bag_recorder')
 
 if __name__ == '__main__':
     main()

@@ -171,8 +171,9 @@ def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, pro
 
 
 def main_of(factory: NodeFactory, extra: Callable[[argparse.ArgumentParser], None] | None = None,
-            drain_on_signal: bool = False) -> Callable[[], None]:
-    """A console-script entry point for one node (see :func:`run` for ``extra`` and ``drain_on_signal``)."""
+            drain_on_signal: bool = False, prog: str | None = None) -> Callable[[], None]:
+    """A console-script entry point for one node (see :func:`run` for ``extra`` and ``drain_on_signal``;
+    ``prog`` names the program in messages, also when run as ``python -m``)."""
     def main() -> None:
-        sys.exit(run([factory], extra=extra, drain_on_signal=drain_on_signal))
+        sys.exit(run([factory], prog=prog, extra=extra, drain_on_signal=drain_on_signal))
     return main

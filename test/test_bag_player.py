@@ -1,0 +1,175 @@
+"""bag_player as a real process: a second recorder records what it replays; services; bad bags."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import pytest
+from nodes_util import PY, Proc, recorder, ros_env
+
+from hadamard_contact_ros.bag import BagWriter, read_messages, serialize
+
+JS = 'sensor_msgs/msg/JointState'
+
+
+def make_bag(path: Path, n: int, topics: tuple[str, ...] = ('/a', '/b'), period_ns: int = 1_000_000,
+             t0: int = 5_000_000_000, **kw) -> None:
+    """``n`` JointStates per topic every ``period_ns``, velocity = index, starting at bag time ``t0``."""
+    with BagWriter(path, **kw) as bag:
+        conns = [bag.add_connection(t, JS) for t in topics]
+        for i in range(n):
+            d = {'header': {'stamp': {'sec': 0, 'nanosec': 0}, 'frame_id': ''}, 'name': [], 'position': [],
+                 'velocity': [float(i)], 'effort': []}
+            for c in conns:
+                bag.write(c, t0 + i * period_ns, serialize(d, JS))
+
+
+def player(domain: int, *args: str) -> Proc:
+    return Proc([PY, '-m', 'hadamard_contact_ros.bag.player_node', *args], ros_env(domain))
+
+
+def by_topic(path: Path) -> dict[str, list[tuple[int, int]]]:
+    out: dict[str, list[tuple[int, int]]] = {}
+    for topic, _, t, msg in read_messages(path):
+        if topic == '/clock':
+            continue
+        out.setdefault(topic, []).append((t, int(msg.velocity[0])))
+    return out
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_replay_is_recorded_in_full_with_bag_clock_and_remap(tmp_path: Path, storage: str) -> None:
+    domain = 137 if storage == 'mcap' else 138
+    make_bag(tmp_path / 'orig', 1500, storage=storage)
+    play = player(domain, str(tmp_path / 'orig'), '--wait-for-subscribers', '1', '--clock-topics', '/a',
+                  '--rate', '1.5', '--ros-args', '-r', '/b:=/replayed/b')
+    rec = recorder(tmp_path, 'copy', domain, "topics:=['/a', '/replayed/b']",
+                   "wait_for_topics:=['/a', '/replayed/b']", 'use_sim_time:=true')
+    try:
+        report = play.wait_line('played ', timeout=40)
+        assert play.p.wait(20) == 0, play.err[-5:]
+    finally:
+        play.stop()
+        rec.stop()
+    assert report.startswith('played 3000 messages in ') and '(rate 1.5): late max ' in report
+    got = by_topic(tmp_path / 'copy')
+    assert [v for _, v in got['/a']] == list(range(1500))
+    assert [v for _, v in got['/replayed/b']] == list(range(1500))
+    # The copy was stamped on the bag's clock (published before each /a message): 5.0 s .. 6.5 s, not on
+    # the wall clock (~1.8e18 ns). The recorder may take its first message before its first /clock.
+    stamps = [t for t, _ in got['/a'] + got['/replayed/b']]
+    assert max(stamps) <= 6_500_000_000
+    assert sum(s >= 5_000_000_000 for s in stamps) >= len(stamps) - 2
+
+
+def test_pause_resume_and_rate_services(tmp_path: Path) -> None:
+    rclpy = pytest.importorskip('rclpy')
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from std_srvs.srv import SetBool, Trigger
+    domain = 139
+    make_bag(tmp_path / 'orig', 200, topics=('/a',))
+    play = player(domain, str(tmp_path / 'orig'), '--start-paused')
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node('test_client', context=ctx)
+    from rclpy.executors import SingleThreadedExecutor
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+
+    def call(cli, req):
+        assert cli.wait_for_service(timeout_sec=20.0), cli.srv_name
+        fut = cli.call_async(req)
+        ex.spin_until_future_complete(fut, timeout_sec=20.0)
+        assert fut.done()
+        return fut.result()
+
+    try:
+        set_paused = node.create_client(SetBool, '/bag_player/set_paused')
+        res = call(set_paused, SetBool.Request(data=True))
+        assert res.success and res.message == 'paused (unchanged)'
+        time.sleep(0.5)  # a 0.2 s bag would be over by now if pausing did not hold
+        assert not any(line.startswith('played ') for line in play.lines) and play.p.poll() is None
+        setp = node.create_client(SetParameters, '/bag_player/set_parameters')
+        res = call(setp, SetParameters.Request(parameters=[Parameter(name='rate', value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE, double_value=4.0))]))
+        assert res.results[0].successful
+        res = call(setp, SetParameters.Request(parameters=[Parameter(name='rate', value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE, double_value=-1.0))]))
+        assert not res.results[0].successful  # out of range, refused with the reason
+        time.sleep(0.2)  # the new rate is taken at the player's next parameter poll (20 Hz)
+        res = call(node.create_client(Trigger, '/bag_player/resume'), Trigger.Request())
+        assert res.success and res.message == 'playing'
+        report = play.wait_line('played ', timeout=20)
+        assert report.startswith('played 200 messages') and '(rate 4)' in report
+        assert play.p.wait(20) == 0
+    finally:
+        play.stop()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
+def _bad_bags(tmp: Path) -> dict[str, Path]:
+    make_bag(tmp / 'cut', 3000, topics=('/a',))
+    f = tmp / 'cut' / 'cut_0.mcap'
+    f.write_bytes(f.read_bytes()[: f.stat().st_size - 200])
+    (tmp / 'foreign').mkdir()
+    (tmp / 'foreign' / 'metadata.yaml').write_text('hello: [1, 2]\n')
+    (tmp / 'zip.mcap').write_bytes(b'PK\x03\x04' + bytes(500))
+    (tmp / 'plain').mkdir()
+    return {'missing': tmp / 'nope', 'truncated': tmp / 'cut', 'foreign metadata': tmp / 'foreign',
+            'foreign file': tmp / 'zip.mcap', 'no metadata': tmp / 'plain'}
+
+
+def test_bad_bags_give_one_line_and_exit_1(tmp_path: Path) -> None:
+    expected = {'missing': 'does not exist', 'truncated': 'truncated or damaged',
+                'foreign metadata': 'not rosbag2 metadata', 'foreign file': 'truncated or damaged',
+                'no metadata': 'no metadata.yaml'}
+    procs = {k: player(140, str(p)) for k, p in _bad_bags(tmp_path).items()}
+    for k, proc in procs.items():
+        assert proc.p.wait(30) == 1, (k, proc.err)
+        proc.stop()
+        assert len(proc.err) == 1, (k, proc.err)
+        assert proc.err[0].startswith('bag_player: ') and expected[k] in proc.err[0], (k, proc.err)
+    none = player(140)
+    assert none.p.wait(30) == 2 and none.err == ['bag_player: no bag given: bag_player BAG (or -p bag:=PATH)']
+    none.stop()
+
+
+def recorded(path: Path, topic: str) -> int:
+    """Messages of ``topic`` in a bag being recorded; a read that meets a flush in progress counts 0."""
+    from hadamard_contact_ros.bag import BagError, bag_info
+    try:
+        t = bag_info(path).topics.get(topic)
+    except BagError:
+        return 0
+    return t.message_count if t else 0
+
+
+def test_loop_offset_filter_delay_and_clock(tmp_path: Path) -> None:
+    domain = 137
+    make_bag(tmp_path / 'orig', 200, topics=('/a', '/b'))  # bag time 5.000 .. 5.199 s
+    play = player(domain, str(tmp_path / 'orig'), '--loop', '--start-offset', '0.1', '--topics', '/a',
+                  '--delay', '0.2', '--clock', '100', '--wait-for-subscribers', '1')
+    rec = recorder(tmp_path, 'copy', domain, "topics:=['/a', '/b', '/clock']", "wait_for_topics:=['/a']",
+                   'flush_period:=0.05')
+    try:
+        rec.wait_line('recording ')
+        deadline = time.monotonic() + 60
+        while recorded(tmp_path / 'copy', '/a') < 250:  # 2.5 loops
+            assert time.monotonic() < deadline and play.p.poll() is None, (play.err, rec.err)
+            time.sleep(0.05)
+        assert play.stop() == 0
+    finally:
+        play.stop()
+        rec.stop()
+    got = by_topic(tmp_path / 'copy')
+    assert '/b' not in got  # filtered out
+    values = [v for _, v in got['/a']]
+    assert len(values) >= 250
+    assert values == [100 + i % 100 for i in range(len(values))]  # offset 0.1 s, looped, nothing lost
+    clock = [msg.clock.sec * 10**9 + msg.clock.nanosec for topic, _, _, msg in read_messages(tmp_path / 'copy')
+             if topic == '/clock']
+    # bag time of the played span (a tick may fall between the last message and the loop restart)
+    assert clock and all(5_100_000_000 <= c <= 5_210_000_000 for c in clock), [c for c in clock if c > 5.2e9]
