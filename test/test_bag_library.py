@@ -75,6 +75,7 @@ def test_metadata_is_rosbag2_v9(tmp_path: Path) -> None:
                          'relative_file_paths', 'files', 'custom_data', 'ros_distro'}
     assert meta['version'] == 9 and meta['ros_distro'] == 'jazzy'
     assert meta['relative_file_paths'] == ['run_0.mcap']
+    assert (meta['compression_format'], meta['compression_mode']) == ('', '')
     topic = meta['topics_with_message_count'][0]['topic_metadata']
     assert set(topic) == {'name', 'type', 'serialization_format', 'offered_qos_profiles', 'type_description_hash'}
     assert isinstance(topic['offered_qos_profiles'], list)  # v9: a sequence, not a string
@@ -121,6 +122,16 @@ def test_split_by_size_and_duration(tmp_path: Path) -> None:
     meta = yaml.safe_load((tmp_path / 'dur' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['relative_file_paths'] == ['dur_0.db3', 'dur_1.db3', 'dur_2.db3', 'dur_3.db3']
     assert [f['message_count'] for f in meta['files']] == [1000, 1000, 1000, 1000]
+
+
+def test_sqlite3_compression_is_recorded_as_rosbag2_spells_it(tmp_path: Path) -> None:
+    for mode, files in (('message', ['m_0.db3']), ('file', ['f_0.db3.zstd'])):
+        name = mode[0]
+        write_sample(tmp_path / name, n=5, storage='sqlite3', compression='zstd', compression_mode=mode)
+        meta = yaml.safe_load((tmp_path / name / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+        assert (meta['compression_format'], meta['compression_mode']) == ('zstd', mode.upper())
+        assert meta['relative_file_paths'] == files
+        assert sorted(p.name for p in (tmp_path / name).iterdir()) == sorted(files + ['metadata.yaml'])
 
 
 KILLED = textwrap.dedent('''

@@ -54,13 +54,14 @@ def test_replay_is_recorded_in_full_with_bag_clock_and_remap(tmp_path: Path, sto
         rec.stop()
     assert report.startswith('played 3000 messages in ') and '(rate 1.5): late max ' in report
     got = by_topic(tmp_path / 'copy')
-    assert [v for _, v in got['/a']] == list(range(1500))
-    assert [v for _, v in got['/replayed/b']] == list(range(1500))
+    why = (rec.lines[-2:], rec.err[-5:], play.err[-5:])
+    assert [v for _, v in got['/a']] == list(range(1500)), why
+    assert [v for _, v in got['/replayed/b']] == list(range(1500)), why
     # The copy was stamped on the bag's clock (published before each /a message): 5.0 s .. 6.5 s, not on
     # the wall clock (~1.8e18 ns). The recorder may take its first message before its first /clock.
     stamps = [t for t, _ in got['/a'] + got['/replayed/b']]
-    assert max(stamps) <= 6_500_000_000
-    assert sum(s >= 5_000_000_000 for s in stamps) >= len(stamps) - 2
+    assert max(stamps) <= 6_500_000_000, why
+    assert sum(s >= 5_000_000_000 for s in stamps) >= len(stamps) - 2, sorted(stamps)[:5]
 
 
 def test_pause_resume_and_rate_services(tmp_path: Path) -> None:

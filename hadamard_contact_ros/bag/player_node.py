@@ -261,6 +261,9 @@ class BagPlayer(Node):
         while not self.clock.stopped:
             missing = [t for t, pub in self.pubs.items() if pub.get_subscription_count() < n]
             if not missing:
+                # Each side sees the match on its own; give the subscriber's side a moment too, so the
+                # first messages are not sent before it knows this publisher.
+                time.sleep(0.2)
                 return True
             if time.monotonic() > end:
                 print(f'bag_player: no {n} subscriber(s) after {self.p.wait_timeout:g} s on '

@@ -264,7 +264,8 @@ class BagWriter:
         start = min((s.start for s in stats if s.count), default=0)
         end = max((s.end for s in stats if s.count), default=0)
         per_conn = {c.id: sum(s.per_conn.get(c.id, 0) for s in stats) for c in self.connections}
-        mode = '' if self.mode in (CompressionMode.NONE, CompressionMode.CHUNK) else self.mode.value
+        # rosbag2 writes the mode upper-case (compression_mode_to_string: FILE, MESSAGE), none as ''.
+        mode = '' if self.mode in (CompressionMode.NONE, CompressionMode.CHUNK) else self.mode.value.upper()
         return {
             'version': md.VERSION,
             'storage_identifier': self.storage.value,
