@@ -53,6 +53,7 @@ def test_replay_is_recorded_in_full_with_bag_clock_and_remap(tmp_path: Path, sto
         play.stop()
         rec.stop()
     assert report.startswith('played 3000 messages in ') and '(rate 1.5): late max ' in report
+    assert not any('Traceback' in line for line in play.err + rec.err), (play.err, rec.err)
     got = by_topic(tmp_path / 'copy')
     why = (rec.lines[-2:], rec.err[-5:], play.err[-5:])
     assert [v for _, v in got['/a']] == list(range(1500)), why

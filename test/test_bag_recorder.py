@@ -50,6 +50,7 @@ def test_every_published_message_is_in_the_bag(tmp_path: Path, case: str) -> Non
     finally:
         code = rec.stop()
     assert code == 0, rec.err[-10:]
+    assert not any('Traceback' in line for line in rec.err), rec.err
     assert rec.lines[-1] == f'recorded 8000 messages on 2 topics to {tmp_path / "run"} (lost 0)'
     got = indices(tmp_path / 'run')
     assert got == {t: list(range(4000)) for t in topics}
@@ -107,3 +108,19 @@ def test_bad_parameter_is_one_line_and_exit_2(tmp_path: Path) -> None:
     rec.stop()
     assert len(rec.err) == 1 and 'regex' in rec.err[0] and 'regular expression' in rec.err[0], rec.err
     assert not (tmp_path / 'bad').exists()
+
+
+def test_a_flood_is_accounted_for(tmp_path: Path) -> None:
+    """Past what it can take (20 kHz from a keep-last-1000 publisher) the recorder may lose messages, but
+    it reports every one the middleware saw lost: recorded + reported lost == published."""
+    domain = 130
+    rec = recorder(tmp_path, 'flood', domain, "topics:=['/f']", "wait_for_topics:=['/f']")
+    try:
+        res = publish(domain, ['/f'], 20000, 20000)
+        assert res.returncode == 0, res.stderr
+    finally:
+        code = rec.stop()
+    assert code == 0 and not any('Traceback' in line for line in rec.err), rec.err[-5:]
+    recorded = len(indices(tmp_path / 'flood')['/f'])
+    lost = int(rec.lines[-1].rsplit('(lost ', 1)[1].rstrip(')'))
+    assert recorded + lost == 20000, rec.lines[-1]

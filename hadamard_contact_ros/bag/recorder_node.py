@@ -13,7 +13,8 @@ Run: ``bag_recorder --ros-args -p topics:="['/master/state', '/slave/state']" -p
 * Ready line: once every topic of ``wait_for_topics`` is subscribed and matched to a publisher (at once
   if the list is empty, after the first discovery pass), it prints ``recording N topics to PATH`` on
   stdout (and touches ``ready_file`` if set). Experiment scripts wait for it before starting the plants.
-* Loss: message-lost events of the middleware are counted and reported; the final line is
+* Loss: the middleware's message-lost status of each subscription is polled at every flush and at the
+  end, counted and reported; the final line is
   ``recorded M messages on N topics to PATH (lost L)``.
 """
 
@@ -101,9 +102,10 @@ class BagRecorder(Node):
         self._started = time.monotonic()
         self._last_wait_note = self._started
         self._subs: dict[str, Any] = {}
-        self._matched: dict[str, int] = {}
+        self._lost_handlers: list[tuple[str, Any]] = []
         self._skipped: set[str] = set()
         self._clock = self.get_clock()
+        self._sim_time = self._clock.ros_time_is_active
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(p.discovery_period, self._discover, clock=steady)
         self.create_timer(p.flush_period, self._flush, clock=steady)
@@ -136,28 +138,35 @@ class BagRecorder(Node):
             type_hash = None  # middleware gave none: compute it
         conn = self.bag.add_connection(name, msgtype, [qos_to_dict(q) for q in offers], type_hash,
                                        msgdef=ensure_definition(msgtype))
-        self._matched[name] = 0
-        events = SubscriptionEventCallbacks(message_lost=lambda ev, t=name: self._on_lost(t, ev),
-                                            matched=lambda ev, t=name: self._on_matched(t, ev))
-        self._subs[name] = self.create_subscription(cls, name, lambda data, c=conn: self._on_message(c, data),
-                                                    request_qos(offers), raw=True, event_callbacks=events)
+        events = SubscriptionEventCallbacks(message_lost=lambda ev: None)
+        sub = self.create_subscription(cls, name, lambda data, c=conn: self._on_message(c, data),
+                                       request_qos(offers), raw=True, event_callbacks=events)
+        # The message-lost status is polled in the flush timer instead of being left to the executor: under
+        # a flood the EventsExecutor (rclpy 7.1) kept re-dispatching this event with no change and never
+        # returned from spin_once, so the recorder hung on SIGINT.
+        for handler in sub.event_handlers:
+            self.remove_waitable(handler)
+            self._lost_handlers.append((name, handler))
+        self._subs[name] = sub
         self.get_logger().info(f'subscribed to {name} ({msgtype})')
 
-    def _on_matched(self, topic: str, ev: Any) -> None:
-        self._matched[topic] = int(ev.current_count)
-
-    def _on_lost(self, topic: str, ev: Any) -> None:
-        n = int(ev.total_count_change)
-        if n <= 0:  # the EventsExecutor also delivers events without a change
-            return
-        self.lost += n
-        self.get_logger().error(f'{topic}: the middleware reports {n} message(s) lost ({self.lost} in all)')
+    def _poll_lost(self) -> None:
+        for topic, handler in self._lost_handlers:
+            handler._ready_to_take_data = True  # take the status now (rcl_take_event), ready or not
+            try:
+                ev = handler.take_data()
+            except Exception:  # noqa: BLE001 - a status we cannot read must not stop the recording
+                continue
+            n = int(getattr(ev, 'total_count_change', 0) or 0)
+            if n > 0:
+                self.lost += n
+                self.get_logger().error(f'{topic}: the middleware reports {n} message(s) lost '
+                                        f'({self.lost} in all)')
 
     def _check_ready(self) -> None:
         if self.ready:
             return
-        missing = [t for t in self.wait_for
-                   if not (self._matched.get(t, 0) > 0 or (t in self._subs and self._subs[t].get_publisher_count()))]
+        missing = [t for t in self.wait_for if not (t in self._subs and self._subs[t].get_publisher_count())]
         if not missing:
             self.ready = True
             print(f'recording {len(self._subs)} topics to {self.path}', flush=True)
@@ -176,8 +185,10 @@ class BagRecorder(Node):
 
     # -- data --------------------------------------------------------------------------------------------
     def _on_message(self, conn: Connection, data: bytes) -> None:
+        # The ROS clock is the system clock unless sim time is active; time_ns() is 40x cheaper than now().
+        t = self._clock.now().nanoseconds if self._sim_time else time.time_ns()
         try:
-            self.bag.write(conn, self._clock.now().nanoseconds, data)
+            self.bag.write(conn, t, data)
         except (BagError, OSError) as e:
             self._fail(f'cannot write to {self.path}: {e}')
             return
@@ -185,8 +196,10 @@ class BagRecorder(Node):
         self._last_rx = time.monotonic()
 
     def _flush(self) -> None:
+        self._sim_time = self._clock.ros_time_is_active  # use_sim_time may be switched at run time
         if self.bag.closed:
             return
+        self._poll_lost()
         try:
             self.bag.flush()
         except (BagError, OSError) as e:
@@ -204,6 +217,10 @@ class BagRecorder(Node):
     def close(self) -> None:
         if self.bag.closed:
             return
+        self._poll_lost()
+        for _, handler in self._lost_handlers:  # destroy_node() expects to find them among the waitables
+            self.add_waitable(handler)
+        self._lost_handlers.clear()
         if self.lost:
             self.bag.custom_data['messages_lost'] = str(self.lost)
         self.bag.close()
