@@ -111,6 +111,26 @@ def test_mcap_read_by_the_mcap_packages(tmp_path: Path) -> None:
         assert sum(1 for _ in NonSeekingReader(s, validate_crcs=True).iter_messages()) == 600
 
 
+def test_mcap_offsets_point_at_their_records(tmp_path: Path) -> None:
+    """Summary offsets, chunk indexes and message index offsets each land on a record of the right kind."""
+    from mcap.records import ChunkIndex, SummaryOffset
+    from mcap.stream_reader import StreamReader
+    write_sample(tmp_path / 'run', n=2000, chunk_size=20000)
+    f = tmp_path / 'run' / 'run_0.mcap'
+    data = f.read_bytes()
+    with open(f, 'rb') as s:
+        records = list(StreamReader(s, emit_chunks=True).records)
+    offsets = [r for r in records if isinstance(r, SummaryOffset)]
+    assert {o.group_opcode for o in offsets} == {0x03, 0x04, 0x08, 0x0B, 0x0D}
+    for o in offsets:
+        assert data[o.group_start] == o.group_opcode
+    chunks = [r for r in records if isinstance(r, ChunkIndex)]
+    assert len(chunks) > 10
+    for c in chunks:
+        assert data[c.chunk_start_offset] == 0x06
+        assert all(data[off] == 0x07 for off in c.message_index_offsets.values())
+
+
 def test_split_by_size_and_duration(tmp_path: Path) -> None:
     write_sample(tmp_path / 'size', n=2000, max_bag_size=64 * 1024, chunk_size=16 * 1024)
     write_sample(tmp_path / 'dur', n=2000, storage='sqlite3', max_bag_duration_ns=500_000_000)

@@ -75,7 +75,8 @@ class McapFile:
         self._pending = bytearray()         # data records not yet on disk (behind _data_pos)
         self._schemas: list[bytes] = []     # schema record bodies (for the summary)
         self._channels: list[bytes] = []
-        self._chunk_indexes: list[bytes] = []
+        self._chunk_indexes = bytearray()   # the summary's chunk index records, appended as chunks close
+        self._chunk_count = 0
         self._chunk = bytearray()
         self._chunk_index: dict[int, list[tuple[int, int]]] = defaultdict(list)
         self._chunk_start = 2**64 - 1
@@ -142,10 +143,11 @@ class McapFile:
             self._pending += _record(OP_MESSAGE_INDEX, _u16(cid) + _u32(len(arr)) + arr)
         index_len = self._data_pos + len(self._pending) - index_start
         off = b''.join(offsets)
-        self._chunk_indexes.append(
+        self._chunk_indexes += _record(OP_CHUNK_INDEX, (
             _u64(self._chunk_start) + _u64(self._chunk_end) + _u64(chunk_pos) + _u64(chunk_len)
             + _u32(len(off)) + off + _u64(index_len) + _str(self.compression) + _u64(len(data))
-            + _u64(len(raw)))
+            + _u64(len(raw))))
+        self._chunk_count += 1
         self.start_time = min(self.start_time, self._chunk_start)
         self.end_time = max(self.end_time, self._chunk_end)
         self._chunk = bytearray()
@@ -163,24 +165,23 @@ class McapFile:
         summary_start = tail_pos + len(out)
         groups: list[tuple[int, int, int]] = []
 
-        def group(op: int, bodies: list[bytes]) -> None:
-            if not bodies:
+        def group(op: int, records: bytes | bytearray) -> None:
+            if not records:
                 return
             start = tail_pos + len(out)
-            for b in bodies:
-                out.extend(_record(op, b))
-            groups.append((op, start, tail_pos + len(out) - start))
+            out.extend(records)
+            groups.append((op, start, len(records)))
 
-        group(OP_SCHEMA, self._schemas)
-        group(OP_CHANNEL, self._channels)
+        group(OP_SCHEMA, b''.join(_record(OP_SCHEMA, b) for b in self._schemas))
+        group(OP_CHANNEL, b''.join(_record(OP_CHANNEL, b) for b in self._channels))
         group(OP_CHUNK_INDEX, self._chunk_indexes)
-        group(OP_METADATA_INDEX, [_u64(meta_pos) + _u64(meta_len) + _str('rosbag2')])
+        group(OP_METADATA_INDEX, _record(OP_METADATA_INDEX, _u64(meta_pos) + _u64(meta_len) + _str('rosbag2')))
         counts = b''.join(_u16(c) + _u64(n) for c, n in sorted(self.channel_counts.items()))
         flushed = sum(self.channel_counts.values())
-        start = self.start_time if self._chunk_indexes else 0
-        group(OP_STATISTICS, [_u64(flushed) + _u16(len(self._schemas)) + _u32(len(self._channels)) + _u32(0)
-                              + _u32(1) + _u32(len(self._chunk_indexes)) + _u64(start) + _u64(self.end_time)
-                              + _u32(len(counts)) + counts])
+        start = self.start_time if self._chunk_count else 0
+        group(OP_STATISTICS, _record(OP_STATISTICS, (
+            _u64(flushed) + _u16(len(self._schemas)) + _u32(len(self._channels)) + _u32(0) + _u32(1)
+            + _u32(self._chunk_count) + _u64(start) + _u64(self.end_time) + _u32(len(counts)) + counts)))
         summary_offset_start = tail_pos + len(out)
         for op, gstart, glen in groups:
             out += _record(OP_SUMMARY_OFFSET, bytes([op]) + _u64(gstart) + _u64(glen))
