@@ -166,6 +166,7 @@ def test_loop_offset_filter_delay_and_clock(tmp_path: Path) -> None:
     finally:
         play.stop()
         rec.stop()
+    assert play.lines[-1].startswith('played ')  # the report also ends a looped run stopped by SIGINT
     got = by_topic(tmp_path / 'copy')
     assert '/b' not in got  # filtered out
     values = [v for _, v in got['/a']]

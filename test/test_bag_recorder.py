@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import time
 from collections import defaultdict
@@ -76,8 +77,12 @@ def test_sigkill_mid_run_leaves_a_readable_bag(tmp_path: Path) -> None:
         time.sleep(1.5)  # mid-run: the publisher is about half way
         rec.kill()
     finally:
-        pub.kill()
-        pub.wait()
+        pub.send_signal(signal.SIGINT)
+        try:
+            pub.wait(10)
+        except subprocess.TimeoutExpired:
+            pub.kill()
+            pub.wait()
         rec.kill()
     assert rec.p.returncode == -9
     got = indices(tmp_path / 'killed')['/a']
@@ -124,3 +129,11 @@ def test_a_flood_is_accounted_for(tmp_path: Path) -> None:
     recorded = len(indices(tmp_path / 'flood')['/f'])
     lost = int(rec.lines[-1].rsplit('(lost ', 1)[1].rstrip(')'))
     assert recorded + lost == 20000, rec.lines[-1]
+
+
+def test_existing_bag_is_refused_in_one_line(tmp_path: Path) -> None:
+    (tmp_path / 'taken').mkdir()
+    rec = recorder(tmp_path, 'taken', 135, "topics:=['/a']")
+    assert rec.p.wait(30) == 1
+    rec.stop()
+    assert rec.err == [f'bag_recorder: {tmp_path / "taken"} exists already; choose a new bag name or delete it']

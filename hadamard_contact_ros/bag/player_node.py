@@ -19,7 +19,7 @@ Every option is also a ROS parameter of the same name (``bag``, ``rate``, ``loop
   is the dynamic parameter ``rate`` (``ros2 param set /bag_player rate 2.0``, i.e. the standard
   rcl_interfaces/srv/SetParameters service).
 * At the end it prints ``played N messages in W s (rate R): late max A ms, p99 B ms, median C ms`` and exits 0
-  (``--loop`` plays until SIGINT). A missing, truncated or foreign bag prints one line
+  (``--loop`` plays until SIGINT, and prints the line then). A missing, truncated or foreign bag prints one line
   ``bag_player: ...`` on stderr and exits 1.
 """
 
@@ -173,6 +173,8 @@ class BagPlayer(Node):
                 raise StartupError(str(e)) from None
         # The playback thread must get the GIL back quickly from the executor and the prefetch thread.
         sys.setswitchinterval(0.0002)
+        self._t0: float | None = None
+        self._reported = False
         self._thread = threading.Thread(target=self._run, name='playback', daemon=True)
         self._thread.start()
 
@@ -236,15 +238,16 @@ class BagPlayer(Node):
         try:
             if not self._wait_subscribers():
                 return
-            if self.p.delay:
-                self.clock.wait(self.clock.wall() + int(self.p.delay * 1e9), self.p.delay)
-            t0 = time.monotonic()
+            end = self.clock.wall() + int(self.p.delay * 1e9)
+            while self.clock.wall() < end and not self.clock.stopped:  # wait() wakes early on any change
+                self.clock.wait(end, self.p.delay)
+            self._t0 = time.monotonic()
             while not self.clock.stopped:
                 self._play_once()
                 if not self.p.loop:
                     break
             if not self.clock.stopped:
-                self._report(time.monotonic() - t0)
+                self._report()
             self.done = True
         except BagError as e:
             print(f'bag_player: {e}', file=sys.stderr, flush=True)
@@ -309,14 +312,18 @@ class BagPlayer(Node):
             self.pubs[m.topic].publish(m.data)
             self.played += 1
 
-    def _report(self, wall_s: float) -> None:
+    def _report(self) -> None:
+        if self._reported or self._t0 is None:
+            return
+        self._reported = True
         mx, p99, med = self.lateness.summary()
-        print(f'played {self.played} messages in {wall_s:.3f} s (rate {self.clock.rate:g}): '
+        print(f'played {self.played} messages in {time.monotonic() - self._t0:.3f} s (rate {self.clock.rate:g}): '
               f'late max {mx:.3f} ms, p99 {p99:.3f} ms, median {med:.3f} ms', flush=True)
 
     def close(self) -> None:
         self.clock.stop()
         self._thread.join(timeout=2.0)
+        self._report()  # also when stopped by a signal (e.g. a --loop run)
         self.reader.close()
 
 
