@@ -7,6 +7,8 @@
 * :mod:`.typestore`: :func:`serialize`, :func:`deserialize`, :func:`type_hash` (RIHS01),
   :func:`message_definition`, via ``get_typestore(Stores.ROS2_JAZZY)``.
 * :mod:`.metadata`: the typed dicts of metadata.yaml and :func:`make_qos` for offered QoS profiles.
+* :mod:`.reindex`: ``reindex(bag, out=None)`` rebuilds the readable part of a damaged bag into a new one
+  (``python -m hadamard_contact_ros.bag.reindex BAG [OUT]``).
 * Nodes (need rclpy): ``recorder_node`` (``bag_recorder``) and ``player_node`` (``bag_player``).
 """
 

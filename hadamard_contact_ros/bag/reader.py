@@ -123,8 +123,9 @@ class BagReader:
         except BagError:
             raise
         except Exception as e:  # noqa: BLE001 - rosbags raises ReaderError, sqlite3, struct, zstd errors
-            raise BagCorruptError(f'bag {self.path} is truncated or damaged ({_reason(e)}); a bag whose '
-                                  f'recorder died before its first flush cannot be read') from None
+            raise BagCorruptError(f'bag {self.path} is truncated or damaged ({_reason(e)}); '
+                                  f'python -m hadamard_contact_ros.bag.reindex {self.path} rebuilds its '
+                                  f'readable part') from None
         self.info = self._make_info(meta)
 
     def _make_info(self, meta: dict[str, Any]) -> BagInfo:
@@ -158,7 +159,9 @@ class BagReader:
         except BagError:
             raise
         except Exception as e:  # noqa: BLE001 - see __init__
-            raise BagCorruptError(f'bag {self.path} is damaged after some messages ({_reason(e)})') from None
+            raise BagCorruptError(f'bag {self.path} is damaged after some messages ({_reason(e)}); '
+                                  f'python -m hadamard_contact_ros.bag.reindex {self.path} rebuilds its '
+                                  f'readable part') from None
 
     def deserialize(self, m: RawMessage) -> Any:
         store = typestore()
