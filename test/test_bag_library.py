@@ -291,3 +291,17 @@ def test_cdr_and_type_hash_match_rclpy() -> None:
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_serialize_fills_defaults_and_refuses_unknown_fields() -> None:
+    from hadamard_contact_ros.bag import UnknownTypeError
+    full = serialize({'header': {'stamp': {'sec': 0, 'nanosec': 0}, 'frame_id': ''},
+                      'wrench': {'force': {'x': 1.5, 'y': 0.0, 'z': 0.0}, 'torque': {'x': 0.0, 'y': 0.0, 'z': 0.0}}},
+                     WS)
+    assert serialize({'wrench': {'force': {'x': 1.5}}}, WS) == full
+    m = deserialize(serialize({'position': [0.25]}, JS), JS)
+    assert list(m.position) == [0.25] and list(m.velocity) == [] and m.header.frame_id == ''
+    imu = deserialize(serialize({}, 'sensor_msgs/msg/Imu'), 'sensor_msgs/msg/Imu')
+    assert list(imu.orientation_covariance) == [0.0] * 9  # fixed-size arrays default to zeros
+    with pytest.raises(UnknownTypeError, match='forse'):
+        serialize({'wrench': {'forse': {}}}, WS)

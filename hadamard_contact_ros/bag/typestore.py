@@ -82,14 +82,36 @@ def _build(msgtype: str, value: Any) -> Any:
     fields = dict(store.fielddefs[msgtype][1])
     kwargs = {}
     for fname, fdef in fields.items():
-        if fname not in value:
-            raise UnknownTypeError(f'{msgtype}: field {fname!r} missing from the dict; give every field '
-                                   f'({", ".join(fields)})')
-        kwargs[fname] = _build_field(fdef, value[fname])
+        # A field left out takes its default (0, '', empty sequence, zero array), as in rclpy messages.
+        kwargs[fname] = _build_field(fdef, value[fname]) if fname in value else _default(fdef)
     extra = set(value) - set(fields)
     if extra:
         raise UnknownTypeError(f'{msgtype}: unknown field(s) {sorted(extra)}; fields are {", ".join(fields)}')
     return cls(**kwargs)
+
+
+_DTYPES = {'bool': np.bool_, 'int8': np.int8, 'uint8': np.uint8, 'byte': np.uint8, 'char': np.uint8,
+           'int16': np.int16, 'uint16': np.uint16, 'int32': np.int32, 'uint32': np.uint32,
+           'int64': np.int64, 'uint64': np.uint64, 'float32': np.float32, 'float64': np.float64}
+
+
+def _default(fdef: Any) -> Any:
+    kind, spec = fdef
+    if kind == Nodetype.NAME:
+        return _build(spec, {})
+    if kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+        inner, size = spec
+        n = size if kind == Nodetype.ARRAY else 0
+        if inner[0] == Nodetype.NAME:
+            return [_build(inner[1], {}) for _ in range(n)]
+        base = inner[1][0]
+        return np.zeros(n, dtype=_DTYPES[base]) if base in _DTYPES else [''] * n
+    name = spec[0]
+    if name == 'string' or name == 'wstring':
+        return ''
+    if name == 'bool':
+        return False
+    return 0.0 if name.startswith('float') else 0
 
 
 def _build_field(fdef: Any, value: Any) -> Any:
@@ -102,17 +124,15 @@ def _build_field(fdef: Any, value: Any) -> Any:
         if inner[0] == Nodetype.NAME:
             return [_build(inner[1], v) for v in value]
         base = inner[1][0]
-        dtypes = {'bool': np.bool_, 'int8': np.int8, 'uint8': np.uint8, 'byte': np.uint8, 'char': np.uint8,
-                  'int16': np.int16, 'uint16': np.uint16, 'int32': np.int32, 'uint32': np.uint32,
-                  'int64': np.int64, 'uint64': np.uint64, 'float32': np.float32, 'float64': np.float64}
-        if base in dtypes:
-            return np.asarray(value, dtype=dtypes[base])
+        if base in _DTYPES:
+            return np.asarray(value, dtype=_DTYPES[base])
         return list(value)
     return value
 
 
 def serialize(msg: Any, msgtype: str) -> bytes:
-    """CDR bytes of ``msg``: a typestore dataclass instance or a nested dict of its fields."""
+    """CDR bytes of ``msg``: a typestore dataclass instance or a nested dict of its fields (fields left out
+    take their defaults; unknown fields are an error)."""
     name = _require(msgtype)
     return bytes(typestore().serialize_cdr(_build(name, msg), name))
 
