@@ -65,6 +65,10 @@ def test_round_trip(tmp_path: Path, storage: str, compression: str | None, mode:
     assert info.topics['/master/state'].offered_qos_profiles[0]['depth'] == 1000
     assert info.topics['/slave/force'].offered_qos_profiles[0]['history'] == 'unknown'
     assert info.start_ns == 0 and info.end_ns == 299_000_500
+    with open_bag(path) as bag:  # raw access, as the player uses it: undecoded CDR bytes
+        raw = list(bag.messages(['/slave/force'], start_ns=100_000_000, stop_ns=200_000_000))
+    assert len(raw) == 100 and isinstance(raw[0].data, bytes) and raw[0].msgtype == WS
+    assert deserialize(raw[0].data, WS).wrench.force.x == 100.0
 
 
 def test_metadata_is_rosbag2_v9(tmp_path: Path) -> None:

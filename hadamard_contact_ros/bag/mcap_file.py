@@ -27,7 +27,6 @@ import struct
 import sys
 import zlib
 from collections import defaultdict
-from io import BytesIO
 from pathlib import Path
 
 if sys.version_info >= (3, 14):

@@ -5,7 +5,8 @@
 It waits until every topic has ``--wait-subscribers`` matched subscriptions, publishes ``--count``
 messages per topic (``velocity[0]`` = index, stamp = index ms, so a receiver can check order and gaps),
 waits until the reliable samples are acknowledged, prints ``published N`` and exits 0. QoS: the loop's
-(reliable, keep-last 1000). With ``--clock`` it is also the sim clock (``/clock`` = stamp). Exit 3 if the subscribers do not show up within ``--timeout``.
+(reliable, keep-last 1000). With ``--clock`` it is also the sim clock (``/clock`` = stamp). Exit 3 if the
+subscribers do not show up within ``--timeout``.
 """
 
 from __future__ import annotations
