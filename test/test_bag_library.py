@@ -309,3 +309,14 @@ def test_serialize_fills_defaults_and_refuses_unknown_fields() -> None:
     assert list(imu.orientation_covariance) == [0.0] * 9  # fixed-size arrays default to zeros
     with pytest.raises(UnknownTypeError, match='forse'):
         serialize({'wrench': {'forse': {}}}, WS)
+
+
+def test_info_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from hadamard_contact_ros.bag.info import main
+    write_sample(tmp_path / 'run', n=10)
+    assert main([str(tmp_path / 'run')]) == 0
+    out = capsys.readouterr().out
+    assert 'Storage id:        mcap' in out and 'Messages:          20' in out
+    assert f'Topic: /master/state | Type: {JS} | Count: 10 | Serialization Format: cdr | Type hash: RIHS01_' in out
+    assert main([str(tmp_path / 'nope')]) == 1
+    assert capsys.readouterr().err.startswith('info: bag ')

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 from mcap.reader import make_reader
-from nodes_util import PUBLISHER, PY, publish, recorder, ros_env
+from nodes_util import PUBLISHER, PY, Proc, publish, recorder, ros_env
 
 from hadamard_contact_ros.bag import bag_info, read_messages, type_hash
 
@@ -96,8 +96,9 @@ def test_sigkill_mid_run_leaves_a_readable_bag(tmp_path: Path) -> None:
 
 def test_selection_by_regex_and_exclude(tmp_path: Path) -> None:
     domain = 134
-    rec = recorder(tmp_path, 'sel', domain, 'regex:=^/keep/', "exclude_topics:=['/keep/b']",
-                   "wait_for_topics:=['/keep/a']")
+    # The ros2-bag-record-like CLI this time (the other tests use parameters).
+    rec = Proc([PY, '-m', 'hadamard_contact_ros.bag.recorder_node', '-e', '^/keep/', '-o', str(tmp_path / 'sel'),
+                '--wait-for-topics', '/keep/a', '--exclude-topics', '/keep/b'], ros_env(domain))
     try:
         res = publish(domain, ['/keep/a', '/keep/b', '/drop/c'], 50, 500, '--wait-on', '/keep/a')
         assert res.returncode == 0, res.stderr

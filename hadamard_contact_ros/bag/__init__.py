@@ -9,6 +9,7 @@
 * :mod:`.metadata`: the typed dicts of metadata.yaml and :func:`make_qos` for offered QoS profiles.
 * :mod:`.reindex`: ``reindex(bag, out=None)`` rebuilds the readable part of a damaged bag into a new one
   (``python -m hadamard_contact_ros.bag.reindex BAG [OUT]``).
+* :mod:`.info`: ``python -m hadamard_contact_ros.bag.info BAG`` prints what ``ros2 bag info`` shows.
 * Nodes (need rclpy): ``recorder_node`` (``bag_recorder``) and ``player_node`` (``bag_player``).
 """
 

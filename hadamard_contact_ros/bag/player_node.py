@@ -36,10 +36,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import SetBool, Trigger
 
+from hadamard_contact_ros.bag.cli_args import overrides
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.bag.playback import Lateness, PlayClock
 from hadamard_contact_ros.bag.reader import BagReader, RawMessage
@@ -77,6 +77,10 @@ class PlayerParams:
                               unit='MB', low=0.0, read_only=True)
 
 
+_CLI_NAMES = ('bag', 'rate', 'loop', 'start_offset', 'topics', 'regex', 'exclude_topics', 'exclude_regex', 'delay',
+              'clock', 'clock_topics', 'qos_depth', 'wait_for_subscribers', 'wait_timeout', 'start_paused')
+
+
 def add_cli(parser: argparse.ArgumentParser) -> None:
     """Plain CLI options, before ``--ros-args``; each overrides the parameter of the same name."""
     parser.add_argument('bag', nargs='?', help='bag directory or .mcap/.db3 file')
@@ -97,21 +101,6 @@ def add_cli(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--start-paused', action='store_true', default=None)
 
 
-def _overrides(opts: argparse.Namespace | None) -> list[Parameter]:
-    out = []
-    for name in ('bag', 'rate', 'loop', 'start_offset', 'topics', 'regex', 'exclude_topics', 'exclude_regex',
-                 'delay', 'clock', 'clock_topics', 'qos_depth', 'wait_for_subscribers', 'wait_timeout',
-                 'start_paused'):
-        v = getattr(opts, name, None) if opts is not None else None
-        if v is None:
-            continue
-        if isinstance(v, list):
-            out.append(Parameter(name, Parameter.Type.STRING_ARRAY, v))
-        else:
-            out.append(Parameter(name, value=v))
-    return out
-
-
 _END = object()
 
 
@@ -119,7 +108,7 @@ class BagPlayer(Node):
     """See the module doc."""
 
     def __init__(self, opts: argparse.Namespace | None = None) -> None:
-        super().__init__('bag_player', parameter_overrides=_overrides(opts))
+        super().__init__('bag_player', parameter_overrides=overrides(opts, _CLI_NAMES))
         self._params = DeclaredParams(self, PlayerParams)
         p: PlayerParams = self._params.value
         self.p = p

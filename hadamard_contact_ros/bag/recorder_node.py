@@ -1,7 +1,9 @@
 """``bag_recorder``: record topics to a rosbag2 bag (mcap or sqlite3), losing nothing.
 
-Run: ``bag_recorder --ros-args -p topics:="['/master/state', '/slave/state']" -p bag_name:=run1``
-(or ``-p all_topics:=true``, ``-p regex:='^/(master|slave)/'``, ``-p use_sim_time:=true``).
+Run: ``bag_recorder -o runs/run1 /master/state /slave/state`` (``-a`` for all, ``-e REGEX``, ``-x REGEX``,
+``-s sqlite3``, ``--compression-format zstd``, ``-b BYTES``, ``-d S``, ``--wait-for-topics ...``), or the same
+as parameters: ``bag_recorder --ros-args -p topics:="['/master/state']" -p bag_name:=run1
+-p use_sim_time:=true``. A CLI option overrides its parameter.
 
 * Discovery polls the graph every ``discovery_period`` s (as rosbag2 does) and subscribes to each selected
   topic once it has a publisher, with ``raw=True`` (the CDR bytes go to the bag untouched), KEEP_ALL
@@ -20,6 +22,7 @@ Run: ``bag_recorder --ros-args -p topics:="['/master/state', '/slave/state']" -p
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from dataclasses import dataclass
@@ -31,6 +34,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 
+from hadamard_contact_ros.bag.cli_args import overrides
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.bag.ros_types import ensure_definition, message_class, qos_to_dict, request_qos
 from hadamard_contact_ros.bag.topic_filter import TopicFilter
@@ -69,11 +73,48 @@ class RecorderParams:
                                     high=60.0)
 
 
+def add_cli(parser: argparse.ArgumentParser) -> None:
+    """``ros2 bag record``-like options before ``--ros-args``; each overrides its parameter."""
+    parser.add_argument('topics', nargs='*', help='topics to record')
+    parser.add_argument('-a', '--all', dest='all_topics', action='store_true', default=None)
+    parser.add_argument('-e', '--regex')
+    parser.add_argument('-x', '--exclude-regex')
+    parser.add_argument('--exclude-topics', nargs='+')
+    parser.add_argument('--include-hidden-topics', action='store_true', default=None)
+    parser.add_argument('-o', '--output', help='bag directory to create (sets output_dir and bag_name)')
+    parser.add_argument('-s', '--storage', choices=('mcap', 'sqlite3'))
+    parser.add_argument('--compression-format', dest='compression', choices=('none', 'zstd'))
+    parser.add_argument('--compression-mode', choices=('chunk', 'message', 'file'))
+    parser.add_argument('-b', '--max-bag-size', type=int, metavar='BYTES')
+    parser.add_argument('-d', '--max-bag-duration', type=float, metavar='S')
+    parser.add_argument('--wait-for-topics', nargs='+')
+    parser.add_argument('--ready-file')
+    parser.add_argument('--ready-timeout', type=float, metavar='S')
+    parser.add_argument('--flush-period', type=float, metavar='S')
+
+
+_CLI_NAMES = ('topics', 'all_topics', 'regex', 'exclude_regex', 'exclude_topics', 'include_hidden_topics',
+              'output_dir', 'bag_name', 'storage', 'compression', 'compression_mode', 'max_bag_size',
+              'max_bag_duration', 'wait_for_topics', 'ready_file', 'ready_timeout', 'flush_period')
+
+
+def _cli_overrides(opts: argparse.Namespace | None) -> list:
+    if opts is None:
+        return []
+    opts = argparse.Namespace(**vars(opts))
+    if not opts.topics:
+        opts.topics = None  # no positional topics: keep the parameter
+    if opts.output:
+        out = Path(opts.output)
+        opts.output_dir, opts.bag_name = str(out.parent), out.name
+    return overrides(opts, _CLI_NAMES)
+
+
 class BagRecorder(Node):
     """See the module doc."""
 
-    def __init__(self) -> None:
-        super().__init__('bag_recorder')
+    def __init__(self, opts: argparse.Namespace | None = None) -> None:
+        super().__init__('bag_recorder', parameter_overrides=_cli_overrides(opts))
         self.p: RecorderParams = DeclaredParams(self, RecorderParams).value
         p = self.p
         resolve = self.resolve_topic_name
@@ -228,7 +269,7 @@ class BagRecorder(Node):
               f'(lost {self.lost})', flush=True)
 
 
-main = main_of(BagRecorder, drain_on_signal=True, prog='bag_recorder')
+main = main_of(BagRecorder, extra=add_cli, drain_on_signal=True, prog='bag_recorder')
 
 if __name__ == '__main__':
     main()
