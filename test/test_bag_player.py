@@ -42,8 +42,10 @@ def by_topic(path: Path) -> dict[str, list[tuple[int, int]]]:
 def test_replay_is_recorded_in_full_with_bag_clock_and_remap(tmp_path: Path, storage: str) -> None:
     domain = 137 if storage == 'mcap' else 138
     make_bag(tmp_path / 'orig', 1500, storage=storage)
+    # sqlite3: read ahead by the prefetch thread instead of preloading (preload_mb 0), the path of big bags
+    preload = ['-p', 'preload_mb:=0.0'] if storage == 'sqlite3' else []
     play = player(domain, str(tmp_path / 'orig'), '--wait-for-subscribers', '1', '--clock-topics', '/a',
-                  '--rate', '1.5', '--ros-args', '-r', '/b:=/replayed/b')
+                  '--rate', '1.5', '--ros-args', '-r', '/b:=/replayed/b', *preload)
     rec = recorder(tmp_path, 'copy', domain, "topics:=['/a', '/replayed/b']",
                    "wait_for_topics:=['/a', '/replayed/b']", 'use_sim_time:=true')
     try:

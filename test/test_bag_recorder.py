@@ -138,3 +138,29 @@ def test_existing_bag_is_refused_in_one_line(tmp_path: Path) -> None:
     assert rec.p.wait(30) == 1
     rec.stop()
     assert rec.err == [f'bag_recorder: {tmp_path / "taken"} exists already; choose a new bag name or delete it']
+
+
+def test_sigint_mid_run_closes_a_complete_bag(tmp_path: Path) -> None:
+    domain = 129
+    rec = recorder(tmp_path, 'stopped', domain, "topics:=['/a']", "wait_for_topics:=['/a']")
+    pub = subprocess.Popen([PY, PUBLISHER, '--topics', '/a', '--count', '6000', '--rate', '2000'],
+                           env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        rec.wait_line('recording ')
+        time.sleep(1.0)  # mid-run
+        code = rec.stop()
+    finally:
+        pub.send_signal(signal.SIGINT)
+        try:
+            pub.wait(10)
+        except subprocess.TimeoutExpired:
+            pub.kill()
+            pub.wait()
+    assert code == 0 and not any('Traceback' in line for line in rec.err), rec.err[-5:]
+    final = rec.lines[-1]
+    assert final.startswith('recorded ') and final.endswith('(lost 0)'), final
+    got = indices(tmp_path / 'stopped')['/a']
+    assert got == list(range(len(got))) and 0 < len(got) < 6000
+    assert final.startswith(f'recorded {len(got)} messages on 1 topics')
+    meta = yaml.safe_load((tmp_path / 'stopped' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['message_count'] == len(got)  # closed: metadata.yaml matches the data

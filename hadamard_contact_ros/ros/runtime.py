@@ -83,7 +83,7 @@ def parse_own_args(argv: Sequence[str], prog: str, extra: Callable[[argparse.Arg
 
 
 def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 0.1,
-               latch: _SignalLatch | None = None, drain_timeout: float = 5.0) -> int:
+               latch: _SignalLatch | None = None, drain_timeout: float = 2.0) -> int:
     """Spin until every node that can finish is done, or until shutdown. Returns the exit code."""
     executor = make_executor(executor_kind)
     for n in nodes:
