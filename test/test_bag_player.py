@@ -122,20 +122,24 @@ def _bad_bags(tmp: Path) -> dict[str, Path]:
     (tmp / 'foreign' / 'metadata.yaml').write_text('hello: [1, 2]\n')
     (tmp / 'zip.mcap').write_bytes(b'PK\x03\x04' + bytes(500))
     (tmp / 'plain').mkdir()
+    with BagWriter(tmp / 'custom') as bag:  # a type this machine has no Python package for
+        c = bag.add_connection('/thing', 'my_msgs/msg/Thing', msgdef='int32 x\n', type_hash='RIHS01_' + '1' * 64)
+        bag.write(c, 0, b'\x00\x01\x00\x00\x07\x00\x00\x00')
     return {'missing': tmp / 'nope', 'truncated': tmp / 'cut', 'foreign metadata': tmp / 'foreign',
-            'foreign file': tmp / 'zip.mcap', 'no metadata': tmp / 'plain'}
+            'foreign file': tmp / 'zip.mcap', 'no metadata': tmp / 'plain', 'unknown type': tmp / 'custom'}
 
 
 def test_bad_bags_give_one_line_and_exit_1(tmp_path: Path) -> None:
     expected = {'missing': 'does not exist', 'truncated': 'truncated or damaged',
                 'foreign metadata': 'not rosbag2 metadata', 'foreign file': 'truncated or damaged',
-                'no metadata': 'no metadata.yaml'}
+                'no metadata': 'no metadata.yaml', 'unknown type': 'not installed for Python'}
     procs = {k: player(140, str(p)) for k, p in _bad_bags(tmp_path).items()}
     for k, proc in procs.items():
         assert proc.p.wait(30) == 1, (k, proc.err)
         proc.stop()
-        assert len(proc.err) == 1, (k, proc.err)
-        assert proc.err[0].startswith('bag_player: ') and expected[k] in proc.err[0], (k, proc.err)
+        errors = [line for line in proc.err if not line.startswith('[WARN]')]  # the skip warning is logged
+        assert len(errors) == 1, (k, proc.err)
+        assert errors[0].startswith('bag_player: ') and expected[k] in errors[0], (k, proc.err)
     none = player(140)
     assert none.p.wait(30) == 2 and none.err == ['bag_player: no bag given: bag_player BAG (or -p bag:=PATH)']
     none.stop()

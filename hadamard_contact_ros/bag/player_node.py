@@ -134,13 +134,20 @@ class BagPlayer(Node):
         if not self.topics:
             raise StartupError(f'no topic of {p.bag} is selected; the bag has: {", ".join(sorted(info.topics))}')
         self.pubs: dict[str, Any] = {}
+        skipped = []
         for t in self.topics:
             ti = info.topics[t]
             try:
                 cls = message_class(ti.msgtype)
-            except BagError as e:
-                raise StartupError(f'cannot play {t}: {e}') from None
+            except BagError as e:  # as rosbag2 does: play the others, say which were left out and why
+                self.get_logger().warning(f'not playing {t}: {e}')
+                skipped.append(t)
+                continue
             self.pubs[t] = self.create_publisher(cls, t, offer_qos(ti.offered_qos_profiles, p.qos_depth))
+        if not self.pubs:
+            raise StartupError(f'no topic of {p.bag} can be played: the message types of '
+                               f'{", ".join(skipped)} are not installed for Python')
+        self.topics = list(self.pubs)
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK) if (p.clock or p.clock_topics) else None
         self.clock_topics = set(p.clock_topics)
         self._clock_msg = ClockMsg()

@@ -144,6 +144,9 @@ class BagWriter:
         self._msgtypes = {}
         for c in self.connections:
             self._declare(c)
+        # The file is complete from the start, with the rosbag2 metadata record filled in (a reader of an
+        # mcap without it assumes metadata version 8 and would misread v9 QoS strings).
+        self._file.flush(md.dump_inner(self.metadata(extra=[name])))
 
     def _declare(self, c: Connection) -> None:
         f = self._file
