@@ -31,8 +31,9 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import QoSSubscriptionEventType, SubscriptionEventCallbacks
 from rclpy.node import Node
+from rclpy.qos import qos_policy_name_from_kind
 
 from hadamard_contact_ros.bag.cli_args import overrides
 from hadamard_contact_ros.bag.errors import BagError
@@ -182,9 +183,10 @@ class BagRecorder(Node):
         events = SubscriptionEventCallbacks(message_lost=lambda ev: None)
         sub = self.create_subscription(cls, name, lambda data, c=conn: self._on_message(c, data),
                                        request_qos(offers), raw=True, event_callbacks=events)
-        # The message-lost status is polled in the flush timer instead of being left to the executor: under
-        # a flood the EventsExecutor (rclpy 7.1) kept re-dispatching this event with no change and never
-        # returned from spin_once, so the recorder hung on SIGINT.
+        # The event statuses (message lost, and rclpy's default incompatible QoS/type handlers) are polled
+        # in the flush timer instead of being left to the executor: under a flood the EventsExecutor
+        # (rclpy 7.1) kept re-dispatching message_lost with no change and never returned from spin_once,
+        # so the recorder hung on SIGINT.
         for handler in sub.event_handlers:
             self.remove_waitable(handler)
             self._lost_handlers.append((name, handler))
@@ -192,6 +194,7 @@ class BagRecorder(Node):
         self.get_logger().info(f'subscribed to {name} ({msgtype})')
 
     def _poll_lost(self) -> None:
+        """Take each subscription's event statuses: count lost messages, warn about incompatibilities."""
         for topic, handler in self._lost_handlers:
             handler._ready_to_take_data = True  # take the status now (rcl_take_event), ready or not
             try:
@@ -199,10 +202,19 @@ class BagRecorder(Node):
             except Exception:  # noqa: BLE001 - a status we cannot read must not stop the recording
                 continue
             n = int(getattr(ev, 'total_count_change', 0) or 0)
-            if n > 0:
+            if n <= 0:
+                continue
+            kind = handler.event_type
+            if kind == QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST:
                 self.lost += n
                 self.get_logger().error(f'{topic}: the middleware reports {n} message(s) lost '
                                         f'({self.lost} in all)')
+            elif kind == QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_INCOMPATIBLE_QOS:
+                policy = qos_policy_name_from_kind(ev.last_policy_kind)
+                self.get_logger().error(f'{topic}: a publisher offers QoS incompatible with the recording '
+                                        f'({policy}); its messages are NOT recorded')
+            elif kind == QoSSubscriptionEventType.RCL_SUBSCRIPTION_INCOMPATIBLE_TYPE:
+                self.get_logger().error(f'{topic}: a publisher has another type; its messages are NOT recorded')
 
     def _check_ready(self) -> None:
         if self.ready:
