@@ -33,6 +33,5 @@ setup(
     maintainer_email='maintainers@hadamard-contact-ros.invalid',
     description='Modal bilateral teleoperation and the ICEM paddle foot (Hadamard modes) as a ROS 2 graph.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={'console_scripts': [f'{k} = {v}' for k, v in EXECUTABLES.items()]},
 )

@@ -69,3 +69,22 @@ def modal_matrix(m: ArrayLike) -> NDArray[np.float64]:
     m = np.asarray(m, dtype=float)
     h = sylvester(m.shape[0])
     return h.T @ m @ h
+
+
+def to_modes2(a, b):
+    """``(1/2) H_2 [a, b]`` written out: ``((a + b)/2, (a - b)/2)`` (sum, difference).
+
+    The hot loops of the bilateral controller call this specialization; it works on floats and on numpy
+    arrays alike, and :mod:`test.test_hadamard` checks it against the matrix form.
+    """
+    return 0.5 * (a + b), 0.5 * (a - b)
+
+
+def forces_to_modes2(fa, fb):
+    """``H_2^T [fa, fb]`` written out: ``(fa + fb, fa - fb)``."""
+    return fa + fb, fa - fb
+
+
+def forces_from_modes2(fs, fd):
+    """``(1/2) H_2^T [fs, fd]`` written out: ``((fs + fd)/2, (fs - fd)/2)`` (eq. (4))."""
+    return 0.5 * (fs + fd), 0.5 * (fs - fd)

@@ -1,0 +1,1 @@
+"""Modal bilateral teleoperation (paper section II): plants, operator, wall, controller, offline simulation."""

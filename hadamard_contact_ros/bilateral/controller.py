@@ -1,0 +1,111 @@
+"""The modal bilateral controller (paper section II, Fig. 3) and the position-symmetric baselines (Fig. 2).
+
+Per control step, from the master and slave states at ``t_k``:
+
+1. modes: ``x_v = (1/2) H2 [x_m, x_s]`` (eq. (2)), the same for velocities;
+2. per mode a workspace DOB, ``F_dis_hat = Q(s)(F_v - J_vn s^2 x_v)`` (eq. (9)), and in the sum mode a
+   reaction force observer ``F_ext_hat`` (or the force sensors);
+3. acceleration references: difference mode PD (eq. (13), derivative on the measurement)
+   ``a_vd = Kp (x_vd_cmd - x_vd) - Kv v_vd``; sum mode virtual-mass force control (eq. (15))
+   ``a_vs = (F_vs_cmd - F_vs_res - Bv v_vs) / Mv`` with ``F_vs_res`` the modal reaction
+   ``F_ext = -(f_h + f_e)``;
+4. robust acceleration control ``F_v = J_vn a_ref + F_dis_hat`` (eq. (10)) and back to the devices with
+   ``F_ms = (1/2) H2^T F_v`` (eq. (4)); each device force saturates at ``force_limit``, and the observers are
+   fed the saturated (applied) force, so they do not wind up.
+
+Variants (``controller``): ``modal``; ``position_symmetric``, the traditional symmetric position servo with
+no sum-mode control at all (``F_vs = 0``); ``position_symmetric_dob``, the sum-mode DOB with ``a_vs = 0``.
+
+The state is explicit (:class:`ControllerState`) and every function works element-wise on floats (the node,
+one offline run) or arrays (a batch of scenarios).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from hadamard_contact_ros.bilateral.params import ControllerParams
+from hadamard_contact_ros.core.elementwise import clip
+from hadamard_contact_ros.core.hadamard import forces_from_modes2, forces_to_modes2, to_modes2
+from hadamard_contact_ros.core.observer import observer_update
+
+
+@dataclass
+class ControllerState:
+    """Observer states and the modal force applied over the previous period."""
+
+    z_dis_sum: object = 0.0
+    z_dis_diff: object = 0.0
+    z_ext_sum: object = 0.0
+    z_ext_diff: object = 0.0
+    applied_sum: object = 0.0
+    applied_diff: object = 0.0
+
+
+@dataclass
+class ControllerOutput:
+    """Device forces for this period and the modal signals behind them (``f``-convention where noted)."""
+
+    force_master: object
+    force_slave: object
+    x_sum: object
+    x_diff: object
+    v_sum: object
+    v_diff: object
+    force_sum: object
+    """Applied modal force F_vs = F_m + F_s after saturation [N]."""
+    force_diff: object
+    disturbance_sum: object
+    """DOB estimate F_dis_hat in the sum mode [N]."""
+    disturbance_diff: object
+    external_sum: object
+    """Estimated modal external force applied by the outside, ``f_h + f_e`` (``-F_ext_hat``) [N]."""
+    external_diff: object
+    """Estimated ``f_h - f_e`` [N]."""
+    accel_ref_sum: object
+    accel_ref_diff: object
+    saturated: object
+    """True where a device force hit ``force_limit``."""
+
+
+def step(p: ControllerParams, s: ControllerState, x_m, v_m, x_s, v_s, sensed_master=None, sensed_slave=None
+         ) -> tuple[ControllerState, ControllerOutput]:
+    """One control step. ``sensed_*`` are the external forces from the force topics (``f``-convention),
+    used when ``p.force_sensing == 'sensor'``."""
+    ts = p.ts
+    x_vs, x_vd = to_modes2(x_m, x_s)
+    v_vs, v_vd = to_modes2(v_m, v_s)
+    jn = p.modal_nominal_mass
+    z_ds, dis_s = observer_update(s.z_dis_sum, s.applied_sum, v_vs, p.observer_cutoff, jn, ts)
+    z_dd, dis_d = observer_update(s.z_dis_diff, s.applied_diff, v_vd, p.observer_cutoff, jn, ts)
+    z_es, ext_s = observer_update(s.z_ext_sum, s.applied_sum, v_vs, p.reaction_observer_cutoff, jn, ts,
+                                  p.modal_nominal_damping)
+    z_ed, ext_d = observer_update(s.z_ext_diff, s.applied_diff, v_vd, p.reaction_observer_cutoff, jn, ts,
+                                  p.modal_nominal_damping)
+    if p.force_sensing == 'sensor' and sensed_master is not None and sensed_slave is not None:
+        fs, fd = forces_to_modes2(sensed_master, sensed_slave)
+        reaction_sum = -fs
+    else:
+        reaction_sum = ext_s
+
+    a_vd = p.kp * (p.difference_position_command - x_vd) - p.kv * v_vd
+    f_vd = jn * a_vd + dis_d
+    if p.controller == 'modal':
+        a_vs = (p.sum_force_command - reaction_sum - p.virtual_damping * v_vs) / p.virtual_mass
+        f_vs = jn * a_vs + dis_s
+    elif p.controller == 'position_symmetric_dob':
+        a_vs = 0.0 * v_vs
+        f_vs = dis_s
+    else:
+        a_vs = 0.0 * v_vs
+        f_vs = 0.0 * v_vs
+
+    f_m, f_s = forces_from_modes2(f_vs, f_vd)
+    lim = p.force_limit
+    f_m_sat, f_s_sat = clip(f_m, -lim, lim), clip(f_s, -lim, lim)
+    saturated = (f_m_sat != f_m) | (f_s_sat != f_s)
+    f_vs, f_vd = forces_to_modes2(f_m_sat, f_s_sat)
+    new = ControllerState(z_ds, z_dd, z_es, z_ed, f_vs, f_vd)
+    out = ControllerOutput(f_m_sat, f_s_sat, x_vs, x_vd, v_vs, v_vd, f_vs, f_vd, dis_s, dis_d, -ext_s, -ext_d,
+                           a_vs, a_vd, saturated)
+    return new, out

@@ -1,0 +1,33 @@
+"""Element-wise helpers that keep Python floats as floats and numpy arrays as arrays.
+
+The core's step functions run on scalars in the nodes and in a single offline run (numpy scalar overhead
+would dominate there) and on arrays in the batch simulation (one element per scenario).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def clip(x, lo, hi):
+    if isinstance(x, np.ndarray) or isinstance(lo, np.ndarray) or isinstance(hi, np.ndarray):
+        return np.clip(x, lo, hi)
+    return lo if x < lo else hi if x > hi else x
+
+
+def positive_part(x):
+    """``max(x, 0)``."""
+    if isinstance(x, np.ndarray):
+        return np.maximum(x, 0.0)
+    return x if x > 0.0 else 0.0
+
+
+def where(cond, a, b):
+    if isinstance(cond, np.ndarray):
+        return np.where(cond, a, b)
+    return a if cond else b
+
+
+def is_finite(*xs) -> bool:
+    """True if every value (float or array) is finite."""
+    return all(bool(np.all(np.isfinite(x))) for x in xs)

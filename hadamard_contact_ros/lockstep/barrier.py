@@ -1,0 +1,124 @@
+"""Step barrier (plant side) and responder (controller/environment side) of the lockstep protocol."""
+
+from __future__ import annotations
+
+import enum
+from collections import OrderedDict
+from collections.abc import Callable, Iterable, Mapping
+from typing import Any, Generic, TypeVar
+
+A = TypeVar('A')
+
+
+class Offer(enum.Enum):
+    """What became of an offered input."""
+
+    ACCEPTED = 'accepted'
+    DUPLICATE = 'duplicate'
+    """Same input, same step, again (a re-publish): ignored."""
+    STALE = 'stale'
+    """For a step already passed: dropped."""
+    FUTURE = 'future'
+    """For a step not yet reached: refused (only a wrong or restarted peer sends these)."""
+    UNKNOWN = 'unknown'
+    """Not an input of this node."""
+
+
+class StepBarrier:
+    """Collects the named inputs of the current step; complete when each has arrived once."""
+
+    def __init__(self, inputs: Iterable[str], step: int = 0) -> None:
+        self.inputs = tuple(inputs)
+        self.step = step
+        self._got: dict[str, Any] = {}
+        self.counts = {o: 0 for o in Offer}
+
+    def offer(self, name: str, step: int, value: Any) -> Offer:
+        if name not in self.inputs:
+            verdict = Offer.UNKNOWN
+        elif step < self.step:
+            verdict = Offer.STALE
+        elif step > self.step:
+            verdict = Offer.FUTURE
+        elif name in self._got:
+            verdict = Offer.DUPLICATE
+        else:
+            self._got[name] = value
+            verdict = Offer.ACCEPTED
+        self.counts[verdict] += 1
+        return verdict
+
+    @property
+    def complete(self) -> bool:
+        return len(self._got) == len(self.inputs)
+
+    def missing(self) -> list[str]:
+        return [n for n in self.inputs if n not in self._got]
+
+    def values(self) -> dict[str, Any]:
+        return dict(self._got)
+
+    def advance(self) -> None:
+        """Go to the next step, forgetting this one's inputs."""
+        self.step += 1
+        self._got.clear()
+
+
+class Responder(Generic[A]):
+    """Answers step ``k`` with ``compute(k, inputs)`` once all inputs of ``k`` are in.
+
+    ``stateful`` responders (a controller with observers) must see every step in order starting at
+    ``first_step``: an input for a later step than the next one is refused (a peer that restarted, or a
+    responder that joined a run in progress, cannot continue it correctly). Stateless responders (the
+    operator, the wall) answer any step. Steps ``>= last_step`` are not answered. Answers are cached
+    (``cache`` most recent) and returned again when an input for an answered step is offered again.
+    """
+
+    def __init__(self, inputs: Iterable[str], compute: Callable[[int, Mapping[str, Any]], A], *,
+                 stateful: bool, cache: int = 64, first_step: int = 0, last_step: int | None = None) -> None:
+        self.inputs = tuple(inputs)
+        self._compute = compute
+        self.stateful = stateful
+        self._cache: OrderedDict[int, A] = OrderedDict()
+        self._cache_size = cache
+        self._pending: dict[int, dict[str, Any]] = {}
+        self.next_step = first_step
+        self.last_step = last_step
+        self.counts = {o: 0 for o in Offer}
+        self.answered = 0
+
+    def offer(self, name: str, step: int, value: Any) -> tuple[Offer, list[tuple[int, A]]]:
+        """Offer one input; returns the verdict and the answers to publish now (possibly re-publishes)."""
+        if name not in self.inputs:
+            return self._count(Offer.UNKNOWN), []
+        if step in self._cache:
+            return self._count(Offer.DUPLICATE), [(step, self._cache[step])]
+        if self.last_step is not None and step >= self.last_step:
+            return self._count(Offer.FUTURE), []
+        if self.stateful and step != self.next_step:
+            return self._count(Offer.STALE if step < self.next_step else Offer.FUTURE), []
+        got = self._pending.setdefault(step, {})
+        if name in got:
+            return self._count(Offer.DUPLICATE), []
+        got[name] = value
+        if len(got) < len(self.inputs):
+            return self._count(Offer.ACCEPTED), []
+        del self._pending[step]
+        answer = self._compute(step, got)
+        self.answered += 1
+        self._cache[step] = answer
+        while len(self._cache) > self._cache_size:
+            self._cache.popitem(last=False)
+        self.next_step = step + 1
+        # Stateless responders may collect several steps at once; forget what can no longer complete.
+        for old in [s for s in self._pending if s < step - self._cache_size]:
+            del self._pending[old]
+        return self._count(Offer.ACCEPTED), [(step, answer)]
+
+    def waiting_for(self) -> dict[int, list[str]]:
+        """Per pending step, the inputs still missing."""
+        return {s: [n for n in self.inputs if n not in got] for s, got in sorted(self._pending.items())}
+
+    def _count(self, o: Offer) -> Offer:
+        self.counts[o] += 1
+        return o

@@ -1,0 +1,76 @@
+"""``bilateral_controller``: the modal bilateral controller of Fig. 3, or a baseline of Fig. 2.
+
+Inputs per step: ``/master/joint_states`` and ``/slave/joint_states`` (and, with ``force_sensing: sensor``,
+``/master/external_force`` and ``/slave/external_force``). Outputs stamped ``t_k``: the actuator forces
+``/master/effort_command``, ``/slave/effort_command``, and the modal signals ``/bilateral/modes``,
+``/bilateral/disturbance_estimate``, ``/bilateral/external_force_estimate`` (see
+:mod:`hadamard_contact_ros.bilateral.topics`). The control law is
+:func:`hadamard_contact_ros.bilateral.controller.step`; gains and the variant may change at run time and
+take effect at the next step.
+"""
+
+from __future__ import annotations
+
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+
+from hadamard_contact_ros.bilateral import controller as ctl
+from hadamard_contact_ros.bilateral import topics
+from hadamard_contact_ros.bilateral.params import ControllerParams
+from hadamard_contact_ros.ros import qos
+from hadamard_contact_ros.ros.messages import JointStateWriter, read_force_x, read_joint_state
+from hadamard_contact_ros.ros.params import DeclaredParams
+from hadamard_contact_ros.ros.plant_base import Input
+from hadamard_contact_ros.ros.responder_base import ResponderNode
+from hadamard_contact_ros.ros.runtime import main_of
+
+
+def _state_parser(joint: str):
+    def parse(msg: JointState) -> tuple[float, float]:
+        pos, vel, _ = read_joint_state(msg, (joint,), 'pv')
+        return pos[0], vel[0]
+    return parse
+
+
+class BilateralControllerNode(ResponderNode):
+    def __init__(self, node_name: str = 'bilateral_controller') -> None:
+        super().__init__(node_name)
+        self.params = DeclaredParams(self, ControllerParams)
+        p = self.params.value
+        ts_ns = int(round(p.ts * 1e9))
+        self.state = ctl.ControllerState()
+        pub = lambda topic: self.create_publisher(JointState, topic, qos.LOOP)  # noqa: E731
+        self.pub_m, self.pub_s = pub(topics.MASTER_COMMAND), pub(topics.SLAVE_COMMAND)
+        self.pub_modes, self.pub_dis, self.pub_ext = (pub(topics.MODES), pub(topics.DISTURBANCE),
+                                                      pub(topics.EXTERNAL_ESTIMATE))
+        self.w_m = JointStateWriter((topics.MASTER_JOINT,), ts_ns)
+        self.w_s = JointStateWriter((topics.SLAVE_JOINT,), ts_ns)
+        self.w_modes = JointStateWriter(topics.MODE_NAMES, ts_ns)
+        self.w_dis = JointStateWriter(topics.MODE_NAMES, ts_ns)
+        self.w_ext = JointStateWriter(topics.MODE_NAMES, ts_ns)
+        inputs = {'master': Input(topics.MASTER_STATE, JointState, _state_parser(topics.MASTER_JOINT)),
+                  'slave': Input(topics.SLAVE_STATE, JointState, _state_parser(topics.SLAVE_JOINT))}
+        if p.force_sensing == 'sensor':
+            inputs['master_force'] = Input(topics.MASTER_FORCE, WrenchStamped, read_force_x)
+            inputs['slave_force'] = Input(topics.SLAVE_FORCE, WrenchStamped, read_force_x)
+        self.start_responding(p.ts, inputs, self._compute, self._publish, stateful=True)
+        self.get_logger().info(f'controller {p.controller}, force sensing {p.force_sensing}')
+
+    def _compute(self, k: int, values) -> ctl.ControllerOutput:
+        if self.params.take_pending():
+            self.get_logger().info(f'now running controller {self.params.value.controller}')
+        (x_m, v_m), (x_s, v_s) = values['master'], values['slave']
+        self.state, out = ctl.step(self.params.value, self.state, x_m, v_m, x_s, v_s,
+                                   values.get('master_force'), values.get('slave_force'))
+        return out
+
+    def _publish(self, k: int, o: ctl.ControllerOutput) -> None:
+        self.pub_m.publish(self.w_m.fill(k, effort=(o.force_master,)))
+        self.pub_s.publish(self.w_s.fill(k, effort=(o.force_slave,)))
+        self.pub_modes.publish(self.w_modes.fill(k, (o.x_sum, o.x_diff), (o.v_sum, o.v_diff),
+                                                 (o.force_sum, o.force_diff)))
+        self.pub_dis.publish(self.w_dis.fill(k, effort=(o.disturbance_sum, o.disturbance_diff)))
+        self.pub_ext.publish(self.w_ext.fill(k, effort=(o.external_sum, o.external_diff)))
+
+
+main = main_of(BilateralControllerNode)

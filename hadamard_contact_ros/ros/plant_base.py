@@ -1,0 +1,219 @@
+"""The time-keeping side of the loop: a plant node that steps in lockstep or free-running.
+
+Lockstep (default): publish the state of step ``k``, wait until every input of step ``k`` is in (a
+:class:`StepBarrier`), advance, repeat; after ``N = duration/Ts`` steps publish the last state, and exit 0.
+Before step 0 the plant waits until each input topic has a publisher and its state topic has
+``min_subscribers`` subscribers. While it waits it re-publishes its state every ``resend_period`` and logs
+which inputs of which step it waits for; after ``stall_timeout`` without progress it exits 3, naming them.
+Optional pacing (``real_time_factor > 0``) sleeps to the wall clock.
+
+Free-running: a wall-clock timer steps the plant every ``Ts / real_time_factor`` (1 if 0) with the latest
+input of each kind (zero-order hold); inputs not stamped with the current step are counted as late.
+
+Subclasses give the inputs (name -> topic, type, parser), how to publish the state and how to advance.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from hadamard_contact_ros.lockstep.barrier import Offer, StepBarrier
+from hadamard_contact_ros.lockstep.params import LoopParams
+from hadamard_contact_ros.ros import qos
+from hadamard_contact_ros.ros.messages import Rejected, step_of
+from hadamard_contact_ros.ros.params import DeclaredParams
+from hadamard_contact_ros.ros.stamps import set_stamp
+from hadamard_contact_ros.ros.throttle import ThrottledLog
+
+EXIT_STALLED = 3
+
+
+@dataclass(frozen=True)
+class Input:
+    topic: str
+    msg_type: type
+    parse: Callable[[Any], Any]
+    """Message -> value for :meth:`SteppedPlantNode.advance`; raises :class:`Rejected`."""
+
+
+class SteppedPlantNode(Node):
+    """Base of the plants; see the module doc."""
+
+    def __init__(self, node_name: str, inputs: dict[str, Input], state_topic: str) -> None:
+        super().__init__(node_name)
+        self.loop = DeclaredParams(self, LoopParams)
+        lp = self.loop.value
+        self.ts = 0.0
+        self.ts_ns = 0
+        self.steps = 0
+        self.inputs = inputs
+        self.state_topic = state_topic
+        self.done = False
+        self.exit_code = 0
+        self.rejects = ThrottledLog(self.get_logger())
+        self.barrier = StepBarrier(inputs)
+        self.late_inputs = 0
+        self._latest: dict[str, tuple[int, Any]] = {}
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._started = False
+        self._t_start = time.monotonic()
+        self._last_progress = time.monotonic()
+        self._last_send = 0.0
+        self._wall0 = 0.0
+        self.clock_pub = self.create_publisher(ClockMsg, '/clock', qos.CLOCK) if lp.publish_clock else None
+        self._clock_msg = ClockMsg()
+        for name, spec in inputs.items():
+            self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP)
+        self._gate_timer = self.create_timer(0.02, self._start_gate, clock=self._steady)
+        self._watch_timer = None
+
+    def set_time_grid(self, ts: float, steps: int) -> None:
+        """Subclasses call this once their model parameters are declared (before spinning)."""
+        self.ts, self.ts_ns, self.steps = ts, int(round(ts * 1e9)), steps
+
+    # -- to be provided by subclasses -------------------------------------------------------------
+    def publish_state(self, k: int) -> None:
+        raise NotImplementedError
+
+    def advance(self, values: dict[str, Any]) -> None:
+        """Integrate one period with the inputs of the current step."""
+        raise NotImplementedError
+
+    def hold_value(self, name: str) -> Any:
+        """Free-running: the value to use for an input that has never arrived."""
+        raise NotImplementedError
+
+    # -- protocol ---------------------------------------------------------------------------------
+    @property
+    def step(self) -> int:
+        return self.barrier.step
+
+    def _make_cb(self, name: str, spec: Input):
+        def cb(msg) -> None:
+            try:
+                k = step_of(msg, self.ts_ns)
+                value = spec.parse(msg)
+            except Rejected as e:
+                self.rejects.warn('rejected', f'{spec.topic}: rejected message: {e}')
+                return
+            self._on_input(name, k, value)
+        return cb
+
+    def _on_input(self, name: str, k: int, value: Any) -> None:
+        if self.loop.value.timing == 'free_running':
+            prev = self._latest.get(name)
+            if prev is None or k >= prev[0]:
+                self._latest[name] = (k, value)
+            return
+        if not self._started or self.done:
+            return
+        verdict = self.barrier.offer(name, k, value)
+        if verdict is Offer.FUTURE:
+            self.rejects.warn('future', f'{self.inputs[name].topic}: input for step {k} while at step '
+                              f'{self.step}; refused (a peer restarted or runs another experiment?)')
+        elif verdict is Offer.STALE:
+            self.rejects.counts['stale'] += 1
+        if self.barrier.complete:
+            self._do_step(self.barrier.values())
+
+    def _ready_to_start(self) -> list[str]:
+        waiting = [f'a publisher on {s.topic}' for s in self.inputs.values()
+                   if self.count_publishers(s.topic) < 1]
+        need = self.loop.value.min_subscribers
+        have = self.count_subscribers(self.state_topic)
+        if have < need:
+            waiting.append(f'{need} subscribers on {self.state_topic} (have {have})')
+        return waiting
+
+    def _start_gate(self) -> None:
+        waiting = self._ready_to_start()
+        lp = self.loop.value
+        now = time.monotonic()
+        if waiting:
+            if lp.start_timeout > 0 and now - self._t_start > lp.start_timeout:
+                self.get_logger().error(f'gave up after {lp.start_timeout:g} s waiting for ' + ', '.join(waiting))
+                self.exit_code, self.done = EXIT_STALLED, True
+            elif now - self._last_send > 2.0:
+                self._last_send = now
+                self.get_logger().info('waiting to start for ' + ', '.join(waiting))
+            return
+        self._gate_timer.cancel()
+        self._started = True
+        self._wall0 = time.monotonic()
+        self._last_progress = self._wall0
+        self.get_logger().info(f'starting: {self.steps} steps of {self.ts:g} s ({lp.timing})')
+        self._publish(0)
+        if lp.timing == 'free_running':
+            rtf = lp.real_time_factor or 1.0
+            self._watch_timer = self.create_timer(self.ts / rtf, self._free_tick, clock=self._steady)
+        else:
+            self._watch_timer = self.create_timer(min(0.1, lp.resend_period / 2), self._watch, clock=self._steady)
+        if self.steps == 0:
+            self._finish()
+
+    def _publish(self, k: int) -> None:
+        self.publish_state(k)
+        if self.clock_pub is not None:
+            set_stamp(self._clock_msg.clock, k, self.ts_ns)
+            self.clock_pub.publish(self._clock_msg)
+        self._last_send = time.monotonic()
+
+    def _do_step(self, values: dict[str, Any]) -> None:
+        if self.loop.take_pending():
+            self.get_logger().info('timing parameters changed')
+        self.advance(values)
+        self.barrier.advance()
+        self._last_progress = time.monotonic()
+        rtf = self.loop.value.real_time_factor
+        if rtf > 0.0:
+            delay = self._wall0 + self.step * self.ts / rtf - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+        self._publish(self.step)
+        if self.step >= self.steps:
+            self._finish()
+
+    def _finish(self) -> None:
+        self.get_logger().info(f'finished at step {self.step} (t = {self.step * self.ts:g} s); '
+                               f'rejected inputs: {dict(self.rejects.counts) or 0}, late: {self.late_inputs}')
+        if self._watch_timer is not None:
+            self._watch_timer.cancel()
+        self.done = True
+
+    def _watch(self) -> None:
+        if self.done:
+            return
+        lp = self.loop.value
+        now = time.monotonic()
+        if lp.stall_timeout > 0 and now - self._last_progress > lp.stall_timeout:
+            self.get_logger().error(f'stalled at step {self.step} for {lp.stall_timeout:g} s, waiting for '
+                                    + ', '.join(self.inputs[n].topic for n in self.barrier.missing()))
+            self.exit_code, self.done = EXIT_STALLED, True
+            return
+        if now - self._last_send > lp.resend_period:
+            self.get_logger().warning(f'step {self.step}: waiting for '
+                                      + ', '.join(self.inputs[n].topic for n in self.barrier.missing())
+                                      + '; re-publishing the state')
+            self._publish(self.step)
+
+    def _free_tick(self) -> None:
+        if self.done:
+            return
+        values = {}
+        for name in self.inputs:
+            latest = self._latest.get(name)
+            if latest is None or latest[0] != self.step:
+                self.late_inputs += 1
+            values[name] = latest[1] if latest is not None else self.hold_value(name)
+        self.advance(values)
+        self.barrier.advance()
+        self._publish(self.step)
+        if self.step >= self.steps:
+            self._finish()

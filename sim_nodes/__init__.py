@@ -1,0 +1,1 @@
+"""Simulated hardware and surroundings: the plants, the operator and the environment, as rclpy nodes."""
