@@ -16,6 +16,7 @@ EXECUTABLES = {
     'bilateral_controller': 'hadamard_contact_ros.nodes.bilateral_controller:main',
     'bilateral_graph': 'hadamard_contact_ros.nodes.all_in_one:main_bilateral',
     'simulate': 'hadamard_contact_ros.cli.simulate:main',
+    'analyze': 'hadamard_contact_ros.cli.analyze:main',
 }
 
 setup(
