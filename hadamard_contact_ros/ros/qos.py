@@ -1,7 +1,9 @@
 """QoS profiles of the loop.
 
-Loop topics are reliable and volatile with a keep-last depth that covers a delay FIFO and the recorder's
-lag; the recorder subscribes keep-all so that nothing it is offered is dropped on its side. ``/clock`` is
+Loop topics are reliable, keep-last with a depth that covers a delay FIFO and the recorder's lag, and
+transient-local: a reader matched a moment after the first samples (DDS matching runs behind graph
+discovery) still receives them, so a recorder never misses the first steps. The recorder subscribes
+keep-all so that nothing it is offered is dropped on its side. ``/clock`` is
 best effort (nothing in the loop depends on it; rclpy's own time source subscribes best effort, depth 1).
 """
 
@@ -12,11 +14,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 LOOP_DEPTH = 1000
 
 LOOP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LOOP_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
-                  durability=DurabilityPolicy.VOLATILE)
+                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Every message that flows in the lockstep loop, and the modal diagnostics."""
 
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
                    durability=DurabilityPolicy.VOLATILE)
 
 RECORDER = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

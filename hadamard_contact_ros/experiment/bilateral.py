@@ -1,0 +1,216 @@
+"""The bilateral experiment as a graph of processes (``experiments/bilateral.sh`` calls this).
+
+    python -m hadamard_contact_ros.experiment.bilateral [--controller modal[,position_symmetric,...]]
+        [--out DIR] [--duration SEC] [--storage mcap|sqlite3] [--offline] [--all-in-one]
+        [--executor events|single] [--timing lockstep|free_running] [--real-time-factor R]
+        [--config FILE] [--set NODE.PARAM=VALUE ...] [--timeout SEC]
+
+Per controller: a domain of its own; ``bag_recorder`` first, then ``bilateral_controller``, ``operator``
+and ``environment``, then the plants (which wait for their subscribers and inputs before step 0). When
+both plants have published their last state and exited 0, the answering nodes get SIGINT, then the
+recorder, so it drains and closes the bag. Any node exiting non-zero (or early), or no finish within
+``--timeout``, stops the run: exit 1 with the node named; the bag recorded so far is kept.
+Outputs: ``DIR/bag``, ``DIR/metrics.json``, ``DIR/figures/*.png``, ``DIR/logs/*.log``, ``DIR/run.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from hadamard_contact_ros.bilateral import topics as T
+from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, NODES, load_config, parse_overrides
+from hadamard_contact_ros.cli.simulate import controllers_arg, default_out
+from hadamard_contact_ros.experiment.domain import DomainLease
+from hadamard_contact_ros.experiment.errors import ExperimentError
+from hadamard_contact_ros.experiment.graph import NodeSpec
+from hadamard_contact_ros.experiment.supervisor import Supervisor
+from hadamard_contact_ros.params.errors import ParameterError
+from hadamard_contact_ros.params.yaml_file import load_params_file
+
+PLANTS = ('master_plant', 'slave_plant')
+RESPONDERS = ('bilateral_controller', 'operator', 'environment')
+RECORDER = 'bag_recorder'
+EXECUTABLES = {'master_plant': 'master_plant', 'slave_plant': 'slave_plant', 'operator': 'operator',
+               'environment': 'environment', 'bilateral_controller': 'bilateral_controller'}
+
+
+def effective_params(config: Path, sets: list[str], all_in_one: bool) -> dict[str, Any]:
+    """The params file of the run: ``config`` with the overrides and the graph's own settings merged in.
+
+    Written to ``DIR/params.yaml`` and given to every node, so the run's parameters are on record and the
+    offline ``simulate`` can be run on exactly the same file.
+    """
+    sections = load_params_file(config)
+    for node, vals in parse_overrides(sets).items():
+        sections.setdefault(node, {}).update(vals)
+    for node in NODES:
+        sec = sections.setdefault(node, {})
+        sec['use_sim_time'] = node not in PLANTS and not all_in_one
+        if node in PLANTS:
+            sec.setdefault('min_subscribers', 2 if all_in_one else 3)  # controller, operator/environment, recorder
+    return {name: {'ros__parameters': vals} for name, vals in sections.items()}
+
+
+def recorder_spec(bag: Path, storage: str) -> NodeSpec:
+    return NodeSpec(RECORDER, 'bag_recorder', params={
+        'use_sim_time': True, 'output': str(bag), 'storage': storage, 'topics': list(T.TYPES),
+        'require_topics': [t for t in T.TYPES if t not in (T.MASTER_STATE, T.SLAVE_STATE, T.CLOCK_TOPIC)]})
+
+
+def graph_specs(params_file: Path, all_in_one: bool, executor: str) -> list[NodeSpec]:
+    pre = ['--executor', executor]
+    if all_in_one:
+        return [NodeSpec('bilateral_graph', 'bilateral_graph', params_file=params_file, pre_args=pre,
+                         rename=False)]
+    return [NodeSpec(name, EXECUTABLES[name], params_file=params_file, pre_args=pre) for name in RESPONDERS + PLANTS]
+
+
+def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage: str, all_in_one: bool,
+              executor: str, timeout: float) -> dict[str, Any]:
+    """One run of the graph; returns the run summary (raises :class:`ExperimentError`)."""
+    sets = sets + [f'bilateral_controller.controller={controller}']
+    cfg = load_config(config, parse_overrides(sets))
+    out.mkdir(parents=True, exist_ok=True)
+    bag = out / 'bag'
+    if bag.exists():
+        raise ExperimentError(f'{bag} exists already; choose another --out')
+    params_file = out / 'params.yaml'
+    params_file.write_text(yaml.safe_dump(effective_params(config, sets, all_in_one), sort_keys=False))
+    finishing = ('bilateral_graph',) if all_in_one else PLANTS
+    with DomainLease() as lease:
+        sup = Supervisor(out / 'logs', lease.env())
+        specs = graph_specs(params_file, all_in_one, executor)
+        t_start = time.monotonic()
+        try:
+            sup.start(RECORDER, recorder_spec(bag, storage).argv())
+            for s in specs:
+                if s.name not in PLANTS and not all_in_one:
+                    sup.start(s.name, s.argv())
+            if not all_in_one:
+                sup.wait_for_line(RECORDER, 'recording', timeout=60.0)
+            for s in specs:
+                if s.name in PLANTS or all_in_one:
+                    sup.start(s.name, s.argv())
+            t_loop = time.monotonic()
+            _watch(sup, finishing, timeout)
+            t_done = time.monotonic()
+        except BaseException:
+            sup.stop([n for n in sup.procs if n != RECORDER])
+            sup.stop([RECORDER], grace=10.0)
+            raise
+        codes = sup.stop([n for n in sup.procs if n not in finishing and n != RECORDER])
+        rec = sup.stop([RECORDER], grace=20.0)
+        if rec[RECORDER] != 0:
+            raise ExperimentError(f'{RECORDER} exited with code {rec[RECORDER]} while closing the bag; log '
+                                  f'{sup.procs[RECORDER].log}:\n{sup.procs[RECORDER].log_tail()}')
+        bad = {n: c for n, c in codes.items() if c not in (0, -signal.SIGINT)}
+        if bad:
+            raise ExperimentError('nodes did not stop cleanly on SIGINT: ' +
+                                  ', '.join(f'{n} (exit {c}, log {sup.procs[n].log})' for n, c in bad.items()))
+        loop = t_done - t_loop
+        summary = {'controller': controller, 'domain_id': lease.domain_id, 'steps': cfg.steps,
+                   'loop_wall_time_s': loop, 'total_wall_time_s': t_done - t_start,
+                   'steps_per_second': cfg.steps / loop, 'real_time_factor': cfg.steps * cfg.master.ts / loop,
+                   'all_in_one': all_in_one, 'executor': executor, 'storage': storage,
+                   'commands': {n: p.argv for n, p in sup.procs.items()}}
+    return summary
+
+
+def _watch(sup: Supervisor, finishing: tuple[str, ...], timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while True:
+        failed = sup.failed()
+        if failed:
+            p = failed[0]
+            raise ExperimentError(f'node {p.name} failed (exit code {p.poll()}); log {p.log}:\n{p.log_tail()}')
+        early = [p for p in sup.exited() if p.name not in finishing]
+        if early:
+            p = early[0]
+            raise ExperimentError(f'node {p.name} exited (code {p.poll()}) before the run ended; log {p.log}')
+        if all(sup.procs[n].poll() == 0 for n in finishing):
+            return
+        if time.monotonic() > deadline:
+            raise ExperimentError(f'the run did not finish within {timeout:g} s; still running: ' +
+                                  ', '.join(n for n in finishing if sup.procs[n].poll() is None) +
+                                  f'; logs in {sup.logs}')
+        time.sleep(0.05)
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog='bilateral.sh', description=__doc__.split('\n\n')[0])
+    ap.add_argument('--controller', type=controllers_arg, default=['modal'],
+                    help='controller(s), comma separated: modal, position_symmetric, position_symmetric_dob')
+    ap.add_argument('--out', type=Path, default=None, help='output folder (default: a new one under runs/)')
+    ap.add_argument('--duration', type=float, default=None, help='simulated seconds (default: params file)')
+    ap.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
+    ap.add_argument('--offline', action='store_true', help='run `simulate` instead of the node graph')
+    ap.add_argument('--all-in-one', action='store_true', help='all nodes in one process, one executor')
+    ap.add_argument('--executor', choices=('events', 'single'), default='events')
+    ap.add_argument('--timing', choices=('lockstep', 'free_running'), default=None)
+    ap.add_argument('--real-time-factor', type=float, default=None,
+                    help='pace to the wall clock (lockstep) or the timer speed-up (free running)')
+    ap.add_argument('--config', type=Path, default=DEFAULT_CONFIG)
+    ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE')
+    ap.add_argument('--timeout', type=float, default=600.0, help='wall seconds allowed per run')
+    a = ap.parse_args(argv)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    sets = list(a.set)
+    if a.duration is not None:
+        sets.append(f'**.duration={a.duration!r}')
+    for plant in PLANTS:
+        if a.timing is not None:
+            sets.append(f'{plant}.timing={a.timing}')
+        if a.real_time_factor is not None:
+            sets.append(f'{plant}.real_time_factor={a.real_time_factor!r}')
+    if a.timing is not None:
+        sets += [f'{n}.timing={a.timing}' for n in RESPONDERS]
+    out = a.out or default_out('-'.join(a.controller) + ('-offline' if a.offline else ''))
+    try:
+        load_config(a.config, parse_overrides(sets))  # fail fast on a bad value, before any process starts
+        if a.offline:
+            from hadamard_contact_ros.cli.simulate import run_bilateral
+            sys.exit(run_bilateral(a.config, a.controller, sets, out, a.storage, True))
+        from hadamard_contact_ros.bilateral.bag_io import run_from_bag
+        from hadamard_contact_ros.bilateral.report import report_comparison, report_run
+        runs, metrics = {}, {}
+        for name in a.controller:
+            where = out if len(a.controller) == 1 else out / name
+            print(f'bilateral: running {name} graph -> {where}', flush=True)
+            summary = run_graph(a.config, name, sets, where, a.storage, a.all_in_one, a.executor, a.timeout)
+            (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
+            run = run_from_bag(where / 'bag')
+            cfg = load_config(a.config, parse_overrides(sets))
+            m = report_run(run, where, name, cfg.wall.position if cfg.wall.enabled else None,
+                           {'source': 'graph', 'steps_per_second': summary['steps_per_second'],
+                            'real_time_factor': summary['real_time_factor']})
+            runs[name], metrics[name] = run, m
+            print(f'bilateral: {name}: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} steps/s '
+                  f'(real-time factor {summary["real_time_factor"]:.2f}); bag {where / "bag"}', flush=True)
+        if len(a.controller) > 1:
+            report_comparison(runs, metrics, out)
+        print(f'bilateral: wrote {out}')
+    except KeyboardInterrupt:
+        print('bilateral: interrupted; every node was stopped', file=sys.stderr)
+        sys.exit(130)
+    except ParameterError as e:
+        print(f'bilateral: parameter error: {e}', file=sys.stderr)
+        sys.exit(2)
+    except ExperimentError as e:
+        print(f'bilateral: FAILED: {e}', file=sys.stderr)
+        sys.exit(1)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,60 @@
+"""A ROS domain of its own for every experiment and test on this machine.
+
+An id is taken by holding an exclusive ``flock`` on ``$TMPDIR/hadamard_contact_ros-domain-<id>.lock`` for
+the life of the run, so two runs at once never share a domain (and never see each other's nodes); with
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` nothing leaves the machine either. Ids 1-101 are the ones whose
+Fast DDS ports are valid on Linux for many participants per domain.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import random
+import tempfile
+from pathlib import Path
+
+FIRST, LAST = 1, 101
+
+
+class DomainLease:
+    """Holds a domain id until :meth:`release` (or process exit)."""
+
+    def __init__(self, preferred: int | None = None) -> None:
+        ids = list(range(FIRST, LAST + 1))
+        random.Random(os.getpid()).shuffle(ids)
+        if preferred is not None:
+            ids.remove(preferred) if preferred in ids else None
+            ids.insert(0, preferred)
+        for i in ids:
+            path = Path(tempfile.gettempdir()) / f'hadamard_contact_ros-domain-{i}.lock'
+            fh = open(path, 'a+')  # noqa: SIM115 - held open for the lease
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.close()
+                continue
+            self.domain_id, self._fh = i, fh
+            return
+        raise RuntimeError(f'no free ROS domain id in {FIRST}-{LAST} (all locked by other runs)')
+
+    def env(self, base: dict[str, str] | None = None) -> dict[str, str]:
+        env = dict(os.environ if base is None else base)
+        env['ROS_DOMAIN_ID'] = str(self.domain_id)
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        env.pop('ROS_LOCALHOST_ONLY', None)
+        env.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '1')
+        env.setdefault('PYTHONUNBUFFERED', '1')
+        return env
+
+    def release(self) -> None:
+        if getattr(self, '_fh', None) is not None:
+            fcntl.flock(self._fh, fcntl.LOCK_UN)
+            self._fh.close()
+            self._fh = None
+
+    def __enter__(self) -> DomainLease:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
