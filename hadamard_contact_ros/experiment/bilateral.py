@@ -60,9 +60,12 @@ def effective_params(config: Path, sets: list[str], all_in_one: bool) -> dict[st
 
 
 def recorder_spec(bag: Path, storage: str) -> NodeSpec:
+    """The recorder: every topic of the graph; ready once it is matched to the answering nodes' outputs
+    (the plants' states follow when the plants start; transient-local QoS covers their first samples)."""
     return NodeSpec(RECORDER, 'bag_recorder', params={
-        'use_sim_time': True, 'output': str(bag), 'storage': storage, 'topics': list(T.TYPES),
-        'require_topics': [t for t in T.TYPES if t not in (T.MASTER_STATE, T.SLAVE_STATE, T.CLOCK_TOPIC)]})
+        'use_sim_time': True, 'output_dir': str(bag.parent), 'bag_name': bag.name, 'storage': storage,
+        'topics': list(T.TYPES), 'ready_timeout': 60.0,
+        'wait_for_topics': [t for t in T.TYPES if t not in (T.MASTER_STATE, T.SLAVE_STATE, T.CLOCK_TOPIC)]})
 
 
 def graph_specs(params_file: Path, all_in_one: bool, executor: str) -> list[NodeSpec]:

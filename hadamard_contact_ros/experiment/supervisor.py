@@ -2,11 +2,13 @@
 
 A :class:`Supervisor` owns every process it starts (each in its own process group, so a node's children
 go with it) and leaves none behind: :meth:`stop_all` runs on exit, on error and on SIGINT/SIGTERM of the
-experiment itself. Output of each node goes to ``<logs>/<name>.log``.
+experiment itself. Output of each node goes to ``<logs>/<name>.log``; ``<logs>/pids.json`` maps node names
+to process ids while the run goes (for users, and for fault-injection tests).
 """
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -58,6 +60,7 @@ class Supervisor:
         fh.close()
         proc = Proc(name, list(argv), log, p)
         self.procs[name] = proc
+        (self.logs / 'pids.json').write_text(json.dumps({n: q.pid for n, q in self.procs.items()}) + '\n')
         return proc
 
     def wait_for_line(self, name: str, text: str, timeout: float) -> None:
