@@ -136,5 +136,6 @@ def describe(cls: type) -> str:
     """A Markdown table of the parameters of ``cls`` (for the README and ``--help``)."""
     rows = ['| parameter | default | accepts | description |', '|---|---|---|---|']
     for s in specs(cls):
-        rows.append(f'| `{s.name}` | `{s.default!r}` | {s.range_text()} | {s.description} |')
+        cells = (f'`{s.name}`', f'`{s.default!r}`', s.range_text(), s.description)
+        rows.append('| ' + ' | '.join(c.replace('|', '\\|') for c in cells) + ' |')
     return '\n'.join(rows)
