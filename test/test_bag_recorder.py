@@ -58,7 +58,8 @@ def test_every_published_message_is_in_the_bag(tmp_path: Path, case: str) -> Non
     topic = info.topics['/master/state']
     assert topic.msgtype == JS and topic.type_hash == type_hash(JS) and topic.message_count == 4000
     offer = topic.offered_qos_profiles[0]
-    assert (offer['reliability'], offer['durability']) == ('reliable', 'volatile')
+    # what the publisher offers: the loop profile (hadamard_contact_ros.ros.qos.LOOP)
+    assert (offer['reliability'], offer['durability']) == ('reliable', 'transient_local')
     if 'use_sim_time:=true' in params:
         # receipt times on the publisher's sim clock (0 .. 4 s), not the wall clock
         assert 0 <= info.start_ns <= info.end_ns < 5_000_000_000

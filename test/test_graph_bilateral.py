@@ -20,16 +20,21 @@ RUNNER = 'hadamard_contact_ros.experiment.bilateral'
 
 
 def _raw_by_stamp(bag_path) -> dict[str, list[bytes]]:
-    """Per topic, the message bytes in stamp order (bag time and arrival order do not count)."""
-    out: dict[str, list[tuple[int, bytes]]] = {}
+    """Per topic, the message bytes in stamp order (bag time and arrival order do not count).
+
+    A step recorded twice (a plant re-publishing its state for a reader that appeared late, and the cached
+    answers to it) must be byte-identical to the first; it is counted once.
+    """
+    out: dict[str, dict[int, bytes]] = {}
     with open_bag(bag_path) as bag:
         for m in bag.messages():
             if m.topic == T.CLOCK_TOPIC:
                 continue
             msg = bag.deserialize(m)
             ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-            out.setdefault(m.topic, []).append((ns, bytes(m.data)))
-    return {t: [d for _, d in sorted(v)] for t, v in out.items()}
+            first = out.setdefault(m.topic, {}).setdefault(ns, bytes(m.data))
+            assert first == bytes(m.data), f'{m.topic}: two different messages for t = {ns} ns'
+    return {t: [d for _, d in sorted(v.items())] for t, v in out.items()}
 
 
 @pytest.fixture(scope='module')

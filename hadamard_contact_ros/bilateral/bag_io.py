@@ -23,7 +23,7 @@ from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.simulate import BilateralRun
 
 LOOP_QOS = make_qos(depth=1000, durability='transient_local')
-CLOCK_QOS = make_qos(depth=1, reliability='best_effort')
+CLOCK_QOS = make_qos(depth=100)
 
 
 def _stamp(ns: int) -> dict[str, int]:

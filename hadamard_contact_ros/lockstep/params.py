@@ -19,8 +19,9 @@ class LoopParams:
     publish_clock: bool = param(False, 'publish /clock (exactly one node of a graph does)', read_only=True)
     real_time_factor: float = param(0.0, 'pace lockstep to the wall clock at this speed-up; 0 = as fast as '
                                     'possible', low=0.0, high=1e6)
-    resend_period: float = param(0.5, 'wall time after which a waiting plant re-publishes its state and '
-                                 'logs what it waits for', unit='s', low=0.01, high=3600.0)
+    resend_period: float = param(5.0, 'wall time after which a waiting plant re-publishes its state (it also '
+                                 'does when a new reader of its state appears)', unit='s', low=0.01,
+                                 high=3600.0)
     stall_timeout: float = param(30.0, 'wall time without progress after which the plant gives up '
                                  '(exit code 3); 0 = wait forever', unit='s', low=0.0, high=1e6)
     min_subscribers: int = param(0, 'before step 0, wait until the state topic has this many subscribers '

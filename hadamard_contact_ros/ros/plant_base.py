@@ -3,8 +3,9 @@
 Lockstep (default): publish the state of step ``k``, wait until every input of step ``k`` is in (a
 :class:`StepBarrier`), advance, repeat; after ``N = duration/Ts`` steps publish the last state, and exit 0.
 Before step 0 the plant waits until each input topic has a publisher and its state topic has
-``min_subscribers`` subscribers. While it waits it re-publishes its state every ``resend_period`` and logs
-which inputs of which step it waits for; after ``stall_timeout`` without progress it exits 3, naming them.
+``min_subscribers`` subscribers. While it waits it logs once a second which inputs of which step it waits for, and
+re-publishes its state when a new reader appears (a restarted node) or after ``resend_period``; after
+``stall_timeout`` without progress it exits 3, naming the missing inputs.
 Optional pacing (``real_time_factor > 0``) sleeps to the wall clock.
 
 Free-running: a wall-clock timer steps the plant every ``Ts / real_time_factor`` (1 if 0) with the latest
@@ -66,6 +67,8 @@ class SteppedPlantNode(Node):
         self._t_start = time.monotonic()
         self._last_progress = time.monotonic()
         self._last_send = 0.0
+        self._last_wait_log = 0.0
+        self._readers = 0
         self._wall0 = 0.0
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', qos.CLOCK) if lp.publish_clock else None
         self._clock_msg = ClockMsg()
@@ -145,6 +148,7 @@ class SteppedPlantNode(Node):
                 self.get_logger().info('waiting to start for ' + ', '.join(waiting))
             return
         self._gate_timer.cancel()
+        self._readers = self.count_subscribers(self.state_topic)
         self._started = True
         self._wall0 = time.monotonic()
         self._last_progress = self._wall0
@@ -192,16 +196,24 @@ class SteppedPlantNode(Node):
             return
         lp = self.loop.value
         now = time.monotonic()
-        if lp.stall_timeout > 0 and now - self._last_progress > lp.stall_timeout:
+        waited = now - self._last_progress
+        if lp.stall_timeout > 0 and waited > lp.stall_timeout:
             self.get_logger().error(f'stalled at step {self.step} for {lp.stall_timeout:g} s, waiting for '
                                     + ', '.join(self.inputs[n].topic for n in self.barrier.missing()))
             self.exit_code, self.done = EXIT_STALLED, True
             return
-        if now - self._last_send > lp.resend_period:
-            self.get_logger().warning(f'step {self.step}: waiting for '
-                                      + ', '.join(self.inputs[n].topic for n in self.barrier.missing())
-                                      + '; re-publishing the state')
+        if waited > 1.0 and now - self._last_wait_log > 1.0:
+            self._last_wait_log = now
+            self.get_logger().warning(f'step {self.step}: waiting {waited:.1f} s for '
+                                      + ', '.join(self.inputs[n].topic for n in self.barrier.missing()))
+        # Reliable, transient-local QoS delivers the state to every matched reader, late ones included, so
+        # a re-publish is only needed for a reader that appeared since (a restarted node) or as a last resort.
+        readers = self.count_subscribers(self.state_topic)
+        if readers > self._readers or now - self._last_send > lp.resend_period:
+            self.get_logger().warning(f'step {self.step}: re-publishing the state '
+                                      f'({readers} readers of {self.state_topic}, {self._readers} before)')
             self._publish(self.step)
+        self._readers = readers
 
     def _free_tick(self) -> None:
         if self.done:

@@ -3,8 +3,7 @@
 Loop topics are reliable, keep-last with a depth that covers a delay FIFO and the recorder's lag, and
 transient-local: a reader matched a moment after the first samples (DDS matching runs behind graph
 discovery) still receives them, so a recorder never misses the first steps. The recorder subscribes
-keep-all so that nothing it is offered is dropped on its side. ``/clock`` is
-best effort (nothing in the loop depends on it; rclpy's own time source subscribes best effort, depth 1).
+keep-all so that nothing it is offered is dropped on its side. Nothing in the loop depends on ``/clock``.
 """
 
 from __future__ import annotations
@@ -17,8 +16,10 @@ LOOP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LOOP_DEPTH, reliability
                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Every message that flows in the lockstep loop, and the modal diagnostics."""
 
-CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE)
+"""Offered reliable, so a recorder (which subscribes with what is offered) keeps every tick; rclpy's own
+time sources subscribe best effort with depth 1, which a reliable publisher serves as well."""
 
 RECORDER = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
