@@ -30,7 +30,8 @@ MV, BV = 0.5, 0.1
 
 def run_pair(pc, pm, ps, steps, external=None):
     """Master and slave under ``controller.step`` and ``device.device_step``, no operator or wall unless
-    ``external(x_m, v_m, x_s, v_s) -> (f_m, f_s)`` gives the outside's forces (sampled at t_k, held)."""
+    ``external(x_m, v_m, x_s, v_s) -> (f_m, f_s)`` gives the outside's forces (sampled at t_k, held; also
+    passed as the force sensors' readings, used with ``force_sensing: sensor``)."""
     mm, ms = model_of(pm), model_of(ps)
     x_m, v_m, x_s, v_s = pm.initial_position, pm.initial_velocity, ps.initial_position, ps.initial_velocity
     cs = ctl.ControllerState()
@@ -38,7 +39,7 @@ def run_pair(pc, pm, ps, steps, external=None):
     outs = []
     for _ in range(steps):
         f_m, f_s = external(x_m, v_m, x_s, v_s) if external else (0.0, 0.0)
-        cs, o = ctl.step(pc, cs, x_m, v_m, x_s, v_s)
+        cs, o = ctl.step(pc, cs, x_m, v_m, x_s, v_s, f_m, f_s)
         rows.append((x_m, v_m, x_s, v_s, f_m, f_s))
         outs.append(o)
         x_m, v_m, _ = device_step(mm, pm, x_m, v_m, o.force_master, f_m)
@@ -86,26 +87,29 @@ def test_difference_mode_check_discriminates_without_a_working_dob():
 
 # --- 5. sum mode on a spring-damper, eq. (17) ------------------------------------------------------------
 
-def observer_bandwidth_model(ke, be, g, jv=1.0, dv=0.2):
-    """F_vs_res / F_vs_cmd of the continuous loop with Q = g/(s+g) in both the DOB and the RFOB.
+def observer_bandwidth_model(ke, be, g, jv=1.0, dv=0.2, rfob=True):
+    """F_vs_res / F_vs_cmd of the continuous loop with Q = g/(s+g) in the DOB and (``rfob``) the RFOB.
 
-    Plant ``J_v s^2 X = F_v - Z X - D_v s X`` with ``Z = Be s + Ke``; DOB ``Q (Z + D_v s) X``; RFOB ``Q Z X``;
-    ``F_v = J_v (F_cmd - Q Z X - Bv s X)/Mv + Q (Z + D_v s) X``. Multiplying by ``s + g``:
+    Plant ``J_v s^2 X = F_v - Z X - D_v s X`` with ``Z = Be s + Ke``; DOB ``Q (Z + D_v s) X``; reaction
+    ``R = Q Z X`` (RFOB) or ``Z X`` (sensors); ``F_v = J_v (F_cmd - R - Bv s X)/Mv + Q (Z + D_v s) X``, so
+    ``J_v s^2 X = J_v (F_cmd - R - Bv s X)/Mv - (1 - Q)(Z + D_v s) X``. Multiplying by ``s + g``:
 
-        F_res/F_cmd = Z (J_v/Mv)(s + g) / [J_v s^2 (s + g) + (J_v/Mv)(g Z + Bv s (s + g)) + s (Z + D_v s)]
+        RFOB:    F_res/F_cmd = Z (J_v/Mv)(s+g) / [J_v s^2 (s+g) + (J_v/Mv)(g Z + Bv s (s+g)) + s (Z + D_v s)]
+        sensor:  F_res/F_cmd = Z (J_v/Mv)(s+g) / [J_v s^2 (s+g) + (J_v/Mv)(Z + Bv s)(s+g) + s (Z + D_v s)]
 
-    which tends to eq. (17), ``Z/(Mv s^2 + (Be + Bv) s + Ke)``, as g -> infinity.
+    Both tend to eq. (17), ``Z/(Mv s^2 + (Be + Bv) s + Ke)``, as g -> infinity.
     """
     s, sg, z = np.poly1d([1.0, 0.0]), np.poly1d([1.0, g]), np.poly1d([be, ke])
     num = z * (jv / MV) * sg
-    den = jv * s * s * sg + (jv / MV) * (g * z + BV * s * sg) + s * (z + dv * s)
+    reaction = g * z if rfob else z * sg
+    den = jv * s * s * sg + (jv / MV) * (reaction + BV * s * sg) + s * (z + dv * s)
     return num.coeffs, den.coeffs
 
 
-def run_sum_mode(ke, be, force, ts, duration):
+def run_sum_mode(ke, be, force, ts, duration, sensing='rfob'):
     def spring(x_m, v_m, x_s, v_s):  # Ke/2, Be/2 on each device: F_vs_res = Ke x_vs + Be v_vs
         return -(ke / 2) * x_m - (be / 2) * v_m, -(ke / 2) * x_s - (be / 2) * v_s
-    r = run_pair(controller(sum_force_command=force, ts=ts), plant(ts=ts), plant(ts=ts),
+    r = run_pair(controller(sum_force_command=force, ts=ts, force_sensing=sensing), plant(ts=ts), plant(ts=ts),
                  int(round(duration / ts)), spring)
     x_vs, v_vs = (r['x_m'] + r['x_s']) / 2.0, (r['v_m'] + r['v_s']) / 2.0
     f_res = ke * x_vs + be * v_vs
@@ -121,11 +125,12 @@ def test_sum_mode_force_response_follows_eq17(ke, be):
     Ts = 1 ms (24 % error); these softer environments have their poles at 14 and 28 rad/s.
 
     Tolerance: at Ts = 0.1 ms the loop equals the continuous model with Q(s) (next test), so the deviation
-    from eq. (17) is the observers' bandwidth. At Ts = 1 ms the sampling adds lag (the observers act on the
-    force of the previous period; actuator and environment forces are held over the period): the loop
-    matches the same model with an effective observer lag ``1/g + 2 Ts`` (measured: 0.1 % and 0.4 % of
-    the step). So F_res may deviate from eq. (17) by that model's deviation (computed here: 2.2 % and 4.4 %)
-    plus 1 % of the step.
+    from eq. (17) is the observers' bandwidth. At Ts = 1 ms sampling adds lag in the reaction path: the RFOB
+    at t_k sees the mean reaction over the previous period (half a sample late, test_observer's ramp), its
+    estimate is held over the next period, and the environment force is sampled and held; the loop matches
+    the same model with an effective RFOB lag ``1/g + 2 Ts`` (measured: 0.1 % and 0.4 % of the step; with
+    force sensors instead, the plain g model fits to 0.03 % and 0.3 %, see below). So F_res may deviate from
+    eq. (17) by that model's deviation (computed here: 2.2 % and 4.4 %) plus 1 % of the step.
     """
     force, ts = 1.0, 1e-3
     r, f_res = run_sum_mode(ke, be, force, ts, 1.5)
@@ -150,6 +155,19 @@ def test_sum_mode_fine_sampling_equals_observer_bandwidth_model():
     _, y17 = sig.step(([be, ke], [MV, be + BV, ke]), T=r['t'])
     assert np.max(np.abs(f_res - force * yq)) <= 0.004 * force  # measured 0.24 % (sampling, g Ts = 0.06)
     assert np.max(np.abs(f_res - force * y17)) <= (np.max(np.abs(yq - y17)) + 0.004) * force
+
+
+@pytest.mark.parametrize('ke,be', [(100.0, 5.0), (400.0, 20.0)])
+def test_sum_mode_with_force_sensors_follows_eq17_within_the_dob_bandwidth(ke, be):
+    """With ``force_sensing: sensor`` only the sum-mode DOB's Q(s) stands between the loop and eq. (17)."""
+    force, ts = 1.0, 1e-3
+    r, f_res = run_sum_mode(ke, be, force, ts, 1.5, sensing='sensor')
+    _, ys = sig.step(observer_bandwidth_model(ke, be, G, rfob=False), T=r['t'])
+    _, y17 = sig.step(([be, ke], [MV, be + BV, ke]), T=r['t'])
+    assert np.max(np.abs(f_res - force * ys)) <= 0.005 * force  # measured 0.03 % and 0.26 %
+    gap = np.max(np.abs(ys - y17))  # 1.0 % and 1.9 %: the DOB's bandwidth
+    assert np.max(np.abs(f_res - force * y17)) <= (gap + 0.005) * force
+    assert f_res[-1] == pytest.approx(force, rel=1e-3)
 
 
 # --- 8. saturation and anti-windup -----------------------------------------------------------------------
@@ -197,6 +215,27 @@ def test_saturation_check_discriminates_a_wound_up_observer():
     assert np.max(np.abs(x_vd)) > 1.01 * command or abs(x_vd[-1] - command) > 1e-6 * command
 
 
+def test_saturation_flag_when_one_device_saturates():
+    # x_vd = 0.01 with a zero command: F_vd = J_vn Kp (0 - 0.01) = -9 N; F_vs_cmd = 4.5 N from rest:
+    # F_vs = J_vn F_cmd / Mv = 9 N. So F_m = (9 - 9)/2 = 0 and F_s = (9 + 9)/2 = 9 N, beyond a 5 N limit.
+    pc = controller(sum_force_command=4.5, force_limit=5.0)
+    state, o = ctl.step(pc, ctl.ControllerState(), 0.01, 0.0, -0.01, 0.0)
+    assert o.force_master == pytest.approx(0.0, abs=1e-12) and o.force_slave == 5.0
+    assert o.saturated
+    assert (state.applied_sum, state.applied_diff) == pytest.approx((5.0, -5.0))  # what the plants get
+    state, o = ctl.step(controller(sum_force_command=4.5, force_limit=10.0), ctl.ControllerState(), 0.01, 0.0,
+                        -0.01, 0.0)
+    assert not o.saturated and o.force_slave == pytest.approx(9.0)
+
+
+def test_position_symmetric_has_no_sum_mode_control():
+    pc = controller(controller='position_symmetric', sum_force_command=3.0)
+    state = ctl.ControllerState(z_dis_sum=2.0, z_ext_sum=1.0)
+    _, o = ctl.step(pc, state, 0.01, 0.3, 0.012, 0.2)
+    assert o.force_sum == 0.0 and o.accel_ref_sum == 0.0
+    assert o.force_master == pytest.approx(-o.force_slave)
+
+
 def test_controller_step_elementwise_on_arrays():
     pc = controller(difference_position_command=0.01, force_limit=5.0)
     rng = np.random.default_rng(3)
@@ -236,6 +275,7 @@ def test_wall_never_pulls(x, v, ke, be, xw):
 
 def test_wall_table_one_force():
     p = from_mapping(WallParams, {})
+    assert wall_force(p, 0.02, 5.0) == 0.0  # at the surface: not penetrating yet
     assert wall_force(p, 0.021, 0.0) == pytest.approx(-4.0)
     assert wall_force(p, 0.021, 0.01) == pytest.approx(-5.5)
     assert wall_force(p, 0.021, -0.1) == 0.0

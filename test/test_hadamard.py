@@ -130,5 +130,6 @@ def test_modal_plant_equation(n, data):
     j = np.diag(data.draw(hnp.arrays(np.float64, n, elements=st.floats(0.01, 100.0))))
     f = data.draw(hnp.arrays(np.float64, n, elements=finite))
     acc = np.linalg.solve(j, f)
+    # Round-off scales with the largest modal force (the sum of |F|), not with each entry.
     np.testing.assert_allclose(hd.modal_matrix(j) @ hd.to_modes(acc), hd.forces_to_modes(f), rtol=1e-9,
-                               atol=1e-9)
+                               atol=1e-12 * (1.0 + np.abs(f).sum()))
