@@ -253,6 +253,20 @@ def test_controller_step_elementwise_on_arrays():
         assert new_arr.applied_sum[i] == pytest.approx(new_i.applied_sum, rel=1e-12, abs=1e-12)
 
 
+def test_device_saturates_and_stops_at_the_end_stops():
+    p = plant(force_limit=3.0, position_min=-0.01, position_max=0.01)
+    model = model_of(p)
+    x, v, applied = device_step(model, p, 0.0, 0.0, 50.0, 0.0)
+    assert applied == 3.0
+    assert (x, v) == pytest.approx(model.step(0.0, 0.0, 3.0))
+    x, v, applied = device_step(model, p, 0.0, 0.0, -50.0, 1.0)  # the external force is not limited
+    assert applied == -3.0 and (x, v) == pytest.approx(model.step(0.0, 0.0, -2.0))
+    x, v, _ = device_step(model, p, 0.0099, 2.0, 0.0, 0.0)  # runs into the upper stop
+    assert x == 0.01 and v == 0.0
+    x, v, _ = device_step(model, p, 0.01, -0.5, 0.0, 0.0)  # leaving the stop is allowed
+    assert x < 0.01 and v < 0.0
+
+
 # --- 6. wall and operator --------------------------------------------------------------------------------
 
 @settings(deadline=None, max_examples=300)
@@ -363,6 +377,10 @@ def test_default_experiment_contact_and_static_force(runs):
     assert abs(r.x_m[-1]) < 1e-4 and abs(r.x_s[-1]) < 1e-4
     for rr in rs.values():
         assert all(np.all(np.isfinite(v)) for v in rr.arrays().values())
+        # The effort of state k+1 is the command of step k as the plant applied it (limit 100 N).
+        np.testing.assert_array_equal(rr.applied_m[1:], np.clip(rr.cmd_m, -100.0, 100.0))
+        np.testing.assert_array_equal(rr.applied_s[1:], np.clip(rr.cmd_s, -100.0, 100.0))
+        assert rr.applied_m[0] == 0.0 and len(rr.t) == cfg.steps + 1 and len(rr.f_h) == cfg.steps
 
 
 def test_default_experiment_modal_beats_position_symmetric(runs):
