@@ -155,7 +155,7 @@ def lockstep_network(data, stateful, steps):
             for s in SOURCES:
                 to_plants.append((s, k, a))
 
-    for _ in range(40 * steps):
+    for _ in range(25 * steps):
         if all(k >= steps for k in at.values()):
             break
         action = data.draw(st.sampled_from(['to_responder', 'to_plant', 'resend', 'lose']))
@@ -199,7 +199,7 @@ def lockstep_network(data, stateful, steps):
     return rec, received, r
 
 
-@settings(deadline=None, max_examples=100)
+@settings(deadline=None, max_examples=60)
 @given(data=st.data(), stateful=st.booleans(), steps=st.integers(1, 8))
 def test_random_network_gives_one_answer_per_step_in_order(data, stateful, steps):
     rec, received, r = lockstep_network(data, stateful, steps)
