@@ -28,22 +28,25 @@ G = 600.0
 MV, BV = 0.5, 0.1
 
 
-def run_pair(pc, pm, ps, steps, external=None):
+def run_pair(pc, pm, ps, steps, external=None, report_applied=False):
     """Master and slave under ``controller.step`` and ``device.device_step``, no operator or wall unless
     ``external(x_m, v_m, x_s, v_s) -> (f_m, f_s)`` gives the outside's forces (sampled at t_k, held; also
-    passed as the force sensors' readings, used with ``force_sensing: sensor``)."""
+    passed as the force sensors' readings, used with ``force_sensing: sensor``). With ``report_applied``
+    the controller is given the forces the plants applied (their JointState effort), as the node does."""
     mm, ms = model_of(pm), model_of(ps)
     x_m, v_m, x_s, v_s = pm.initial_position, pm.initial_velocity, ps.initial_position, ps.initial_velocity
     cs = ctl.ControllerState()
     rows = []
     outs = []
+    a_m = a_s = 0.0
     for _ in range(steps):
         f_m, f_s = external(x_m, v_m, x_s, v_s) if external else (0.0, 0.0)
-        cs, o = ctl.step(pc, cs, x_m, v_m, x_s, v_s, f_m, f_s)
+        applied = (a_m, a_s) if report_applied else (None, None)
+        cs, o = ctl.step(pc, cs, x_m, v_m, x_s, v_s, f_m, f_s, *applied)
         rows.append((x_m, v_m, x_s, v_s, f_m, f_s))
         outs.append(o)
-        x_m, v_m, _ = device_step(mm, pm, x_m, v_m, o.force_master, f_m)
-        x_s, v_s, _ = device_step(ms, ps, x_s, v_s, o.force_slave, f_s)
+        x_m, v_m, a_m = device_step(mm, pm, x_m, v_m, o.force_master, f_m)
+        x_s, v_s, a_s = device_step(ms, ps, x_s, v_s, o.force_slave, f_s)
     r = np.array(rows)
     return {'x_m': r[:, 0], 'v_m': r[:, 1], 'x_s': r[:, 2], 'v_s': r[:, 3], 'f_m': r[:, 4], 'f_s': r[:, 5],
             'out': outs, 't': np.arange(steps) * pc.ts}
@@ -213,6 +216,18 @@ def test_saturation_check_discriminates_a_wound_up_observer():
                  plant(force_limit=lim), 2000)
     x_vd = (r['x_m'] - r['x_s']) / 2.0
     assert np.max(np.abs(x_vd)) > 1.01 * command or abs(x_vd[-1] - command) > 1e-6 * command
+
+
+def test_plant_saturation_reported_back_does_not_wind_up():
+    """The case above, with the plants' applied force reported (as the graph and simulate do): the plant's
+    own limit no longer winds the observers up; the step settles without overshoot."""
+    command, lim = 0.05, 2.0
+    r = run_pair(controller(difference_position_command=command, force_limit=1e6), plant(force_limit=lim),
+                 plant(force_limit=lim), 2000, report_applied=True)
+    x_vd = (r['x_m'] - r['x_s']) / 2.0
+    assert np.max(x_vd) <= 1.01 * command
+    assert x_vd[-1] == pytest.approx(command, rel=1e-6)
+    assert np.max(np.abs([o.disturbance_diff for o in r['out']])) < 0.2
 
 
 def test_saturation_flag_when_one_device_saturates():

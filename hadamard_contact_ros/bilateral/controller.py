@@ -10,8 +10,11 @@ Per control step, from the master and slave states at ``t_k``:
    ``a_vs = (F_vs_cmd - F_vs_res - Bv v_vs) / Mv`` with ``F_vs_res`` the modal reaction
    ``F_ext = -(f_h + f_e)``;
 4. robust acceleration control ``F_v = J_vn a_ref + F_dis_hat`` (eq. (10)) and back to the devices with
-   ``F_ms = (1/2) H2^T F_v`` (eq. (4)); each device force saturates at ``force_limit``, and the observers are
-   fed the saturated (applied) force, so they do not wind up.
+   ``F_ms = (1/2) H2^T F_v`` (eq. (4)); each device force saturates at ``force_limit``.
+
+The observers are fed the force actually applied over the previous period: the plants report it in their
+state (the JointState ``effort``, after their own saturation), so neither the controller's limit nor a
+lower one in a plant can wind them up. Without that report the controller's own saturated output is used.
 
 Variants (``controller``): ``modal``; ``position_symmetric``, the traditional symmetric position servo with
 no sum-mode control at all (``F_vs = 0``); ``position_symmetric_dob``, the sum-mode DOB with ``a_vs = 0``.
@@ -68,19 +71,24 @@ class ControllerOutput:
     """True where a device force hit ``force_limit``."""
 
 
-def step(p: ControllerParams, s: ControllerState, x_m, v_m, x_s, v_s, sensed_master=None, sensed_slave=None
-         ) -> tuple[ControllerState, ControllerOutput]:
+def step(p: ControllerParams, s: ControllerState, x_m, v_m, x_s, v_s, sensed_master=None, sensed_slave=None,
+         applied_master=None, applied_slave=None) -> tuple[ControllerState, ControllerOutput]:
     """One control step. ``sensed_*`` are the external forces from the force topics (``f``-convention),
-    used when ``p.force_sensing == 'sensor'``."""
+    used when ``p.force_sensing == 'sensor'``; ``applied_*`` the device forces applied over the previous
+    period as the plants report them (used by the observers when given)."""
     ts = p.ts
     x_vs, x_vd = to_modes2(x_m, x_s)
     v_vs, v_vd = to_modes2(v_m, v_s)
     jn = p.modal_nominal_mass
-    z_ds, dis_s = observer_update(s.z_dis_sum, s.applied_sum, v_vs, p.observer_cutoff, jn, ts)
-    z_dd, dis_d = observer_update(s.z_dis_diff, s.applied_diff, v_vd, p.observer_cutoff, jn, ts)
-    z_es, ext_s = observer_update(s.z_ext_sum, s.applied_sum, v_vs, p.reaction_observer_cutoff, jn, ts,
+    if applied_master is not None and applied_slave is not None:
+        f_prev_s, f_prev_d = forces_to_modes2(applied_master, applied_slave)
+    else:
+        f_prev_s, f_prev_d = s.applied_sum, s.applied_diff
+    z_ds, dis_s = observer_update(s.z_dis_sum, f_prev_s, v_vs, p.observer_cutoff, jn, ts)
+    z_dd, dis_d = observer_update(s.z_dis_diff, f_prev_d, v_vd, p.observer_cutoff, jn, ts)
+    z_es, ext_s = observer_update(s.z_ext_sum, f_prev_s, v_vs, p.reaction_observer_cutoff, jn, ts,
                                   p.modal_nominal_damping)
-    z_ed, ext_d = observer_update(s.z_ext_diff, s.applied_diff, v_vd, p.reaction_observer_cutoff, jn, ts,
+    z_ed, ext_d = observer_update(s.z_ext_diff, f_prev_d, v_vd, p.reaction_observer_cutoff, jn, ts,
                                   p.modal_nominal_damping)
     if p.force_sensing == 'sensor' and sensed_master is not None and sensed_slave is not None:
         fs, fd = forces_to_modes2(sensed_master, sensed_slave)

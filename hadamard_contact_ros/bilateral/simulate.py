@@ -81,7 +81,7 @@ def simulate(cfg: BilateralConfig) -> BilateralRun:
         t = k * ts
         f_h = hand_force(po, t, x_m, v_m)
         f_e = wall_force(pw, x_s, v_s)
-        cs, o = ctl.step(pc, cs, x_m, v_m, x_s, v_s, f_h if sensor else None, f_e if sensor else None)
+        cs, o = ctl.step(pc, cs, x_m, v_m, x_s, v_s, f_h if sensor else None, f_e if sensor else None, a_m, a_s)
         out[k, :4] = (f_h, f_e, o.force_master, o.force_slave)
         out[k, 4:] = [getattr(o, name) for name in OUTPUT_FIELDS]
         x_m, v_m, a_m = device_step(mm, pm, x_m, v_m, o.force_master, f_h)

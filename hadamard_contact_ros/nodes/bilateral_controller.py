@@ -26,9 +26,9 @@ from hadamard_contact_ros.ros.runtime import main_of
 
 
 def _state_parser(joint: str):
-    def parse(msg: JointState) -> tuple[float, float]:
-        pos, vel, _ = read_joint_state(msg, (joint,), 'pv')
-        return pos[0], vel[0]
+    def parse(msg: JointState) -> tuple[float, float, float]:
+        pos, vel, eff = read_joint_state(msg, (joint,), 'pve')
+        return pos[0], vel[0], eff[0]
     return parse
 
 
@@ -59,9 +59,9 @@ class BilateralControllerNode(ResponderNode):
     def _compute(self, k: int, values) -> ctl.ControllerOutput:
         if self.params.take_pending():
             self.get_logger().info(f'now running controller {self.params.value.controller}')
-        (x_m, v_m), (x_s, v_s) = values['master'], values['slave']
+        (x_m, v_m, a_m), (x_s, v_s, a_s) = values['master'], values['slave']
         self.state, out = ctl.step(self.params.value, self.state, x_m, v_m, x_s, v_s,
-                                   values.get('master_force'), values.get('slave_force'))
+                                   values.get('master_force'), values.get('slave_force'), a_m, a_s)
         return out
 
     def _publish(self, k: int, o: ctl.ControllerOutput) -> None:
