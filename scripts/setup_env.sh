@@ -53,8 +53,10 @@ if [ $system_ros = 1 ]; then
 fi
 [ $want_test = 1 ] && reqs+=("-r" "$repo/requirements-test.txt")
 echo "setup_env: installing into $venv ..." >&2
-"${pip[@]}" "${reqs[@]}" >&2
-"${pip[@]}" --no-deps -e "$repo" >&2
+# (grep drops the "Location ... is ignored" noise some pip configurations print for every package)
+quiet() { "$@" 2>&1 | grep -v "^WARNING: Location '" >&2; return "${PIPESTATUS[0]}"; }
+quiet "${pip[@]}" "${reqs[@]}"
+quiet "${pip[@]}" --no-deps -e "$repo"
 "$venv/bin/python" -c 'import rclpy, rosbags, numpy, scipy, matplotlib' >&2
 echo "$want_stamp $([ $want_test = 1 ] && echo test)" > "$stamp_file"
 echo "$venv/bin/python"

@@ -53,6 +53,13 @@ def plot_comparison(runs: Mapping[str, BilateralRun], path: Path) -> Path:
         axes[0].plot(run.t[:n], run.f_h, label=name)
         axes[1].plot(run.t, (run.x_m - run.x_s) * 1e6, label=name)
         axes[2].plot(run.t[:n], run.f_h + run.f_e, label=name)
+    # The impact spike at first contact would flatten the rest: scale to the bulk, say what is cut.
+    import numpy as np
+    ar = np.concatenate([np.abs(r.f_h + r.f_e) for r in runs.values()])
+    lim = 1.5 * float(np.percentile(ar, 99.0)) if ar.size else 1.0
+    if ar.size and ar.max() > lim > 0:
+        axes[2].set_ylim(-lim, lim)
+        axes[2].set_title(f'impact peaks up to {ar.max():.1f} N cut off', fontsize=8)
     axes[0].set_ylabel('operator force $f_h$ [N]')
     axes[1].set_ylabel('$x_m - x_s$ [µm]')
     axes[2].set_ylabel('$f_h + f_e$ [N]')
