@@ -15,7 +15,9 @@ Subclasses give the inputs (name -> topic, type, parser), how to publish the sta
 
 from __future__ import annotations
 
+import json
 import time
+from array import array
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -60,6 +62,9 @@ class SteppedPlantNode(Node):
         self.rejects = ThrottledLog(self.get_logger())
         self.barrier = StepBarrier(inputs)
         self.late_inputs = 0
+        self.late_steps = 0
+        self._step_ns = array('q')
+        """Wall time (monotonic ns) at which each step was published, for the timing summary at the end."""
         self._latest: dict[str, tuple[int, Any]] = {}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._started = False
@@ -67,6 +72,7 @@ class SteppedPlantNode(Node):
         self._last_progress = time.monotonic()
         self._last_send = 0.0
         self._wall0 = 0.0
+        self._cpu0 = 0.0
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', qos.CLOCK) if lp.publish_clock else None
         self._clock_msg = ClockMsg()
         for name, spec in inputs.items():
@@ -146,6 +152,7 @@ class SteppedPlantNode(Node):
             return
         self._gate_timer.cancel()
         self._started = True
+        self._cpu0 = time.process_time()
         self._wall0 = time.monotonic()
         self._last_progress = self._wall0
         self.get_logger().info(f'starting: {self.steps} steps of {self.ts:g} s ({lp.timing})')
@@ -159,6 +166,8 @@ class SteppedPlantNode(Node):
             self._finish()
 
     def _publish(self, k: int) -> None:
+        if k == len(self._step_ns):
+            self._step_ns.append(time.monotonic_ns())
         self.publish_state(k)
         if self.clock_pub is not None:
             set_stamp(self._clock_msg.clock, k, self.ts_ns)
@@ -183,9 +192,24 @@ class SteppedPlantNode(Node):
     def _finish(self) -> None:
         self.get_logger().info(f'finished at step {self.step} (t = {self.step * self.ts:g} s); '
                                f'rejected inputs: {dict(self.rejects.counts) or 0}, late: {self.late_inputs}')
+        self.get_logger().info('timing ' + json.dumps(self.timing_summary()))
         if self._watch_timer is not None:
             self._watch_timer.cancel()
         self.done = True
+
+    def timing_summary(self) -> dict[str, Any]:
+        """Steps, wall time, steps/s and the wall-clock step period (median/p99/max, ms) so far."""
+        t = self._step_ns
+        out: dict[str, Any] = {'steps': len(t) - 1, 'late_inputs': self.late_inputs, 'late_steps': self.late_steps,
+                               'cpu_s': time.process_time() - self._cpu0}
+        if len(t) >= 2:
+            import numpy as np
+            d = np.diff(np.frombuffer(t, dtype=np.int64)) / 1e6
+            wall = (t[-1] - t[0]) / 1e9
+            out.update(wall_s=wall, steps_per_s=(len(t) - 1) / wall if wall > 0 else None,
+                       period_ms={'median': float(np.median(d)), 'p99': float(np.percentile(d, 99)),
+                                  'max': float(d.max()), 'min': float(d.min())})
+        return out
 
     def _watch(self) -> None:
         if self.done:
@@ -207,11 +231,14 @@ class SteppedPlantNode(Node):
         if self.done:
             return
         values = {}
+        late = False
         for name in self.inputs:
             latest = self._latest.get(name)
             if latest is None or latest[0] != self.step:
                 self.late_inputs += 1
+                late = True
             values[name] = latest[1] if latest is not None else self.hold_value(name)
+        self.late_steps += late
         self.advance(values)
         self.barrier.advance()
         self._publish(self.step)
