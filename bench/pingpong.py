@@ -53,11 +53,12 @@ def ping(executor_kind: str, duration: float, warmup: int = 500, raw: bool = Fal
     from sensor_msgs.msg import JointState
 
     from hadamard_contact_ros.ros import qos
-    from hadamard_contact_ros.ros.messages import JointStateWriter
+    from hadamard_contact_ros.ros.stamps import set_stamp
     rclpy.init()
     node = rclpy.create_node('pingpong_ping')
     pub = node.create_publisher(JointState, '/ping', qos.LOOP)
-    writer = JointStateWriter(('joint',), 1_000_000)
+    msg = JointState()  # typed: the message object is converted by rclpy on every publish and take
+    msg.name = ['joint']
     if raw:
         from hadamard_contact_ros.ros.cdr import JointStateEncoder, decode_joint_state
         enc = JointStateEncoder(('joint',))
@@ -70,7 +71,9 @@ def ping(executor_kind: str, duration: float, warmup: int = 500, raw: bool = Fal
         if raw:
             pub.publish(enc.encode(k // 1000, (k % 1000) * 1_000_000, (0.1 * k,), (0.2,), (0.3,)))
         else:
-            pub.publish(writer.fill(k, (0.1 * k,), (0.2,), (0.3,)))
+            set_stamp(msg.header.stamp, k, 1_000_000)
+            msg.position, msg.velocity, msg.effort = [0.1 * k], [0.2], [0.3]
+            pub.publish(msg)
 
     def on_pong(msg) -> None:
         if raw:

@@ -3,6 +3,10 @@
 A subscriber hands every message through a check before it touches state: wrong array lengths, unknown
 joint names, non-finite values and stamps off the ``k Ts`` grid are refused (the node counts and logs the
 rejection and keeps its last good state).
+
+On the loop, messages travel as CDR bytes (raw subscriptions, bytes published): :func:`decoder` turns the
+bytes into the message (or a view with the same fields, :mod:`.cdr`) and the writers give bytes, which
+saves rclpy's conversion between C and Python messages on every take and publish.
 """
 
 from __future__ import annotations
@@ -13,11 +17,35 @@ from collections.abc import Sequence
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
-from hadamard_contact_ros.ros.stamps import set_stamp, step_of_stamp
+from hadamard_contact_ros.ros import cdr
+from hadamard_contact_ros.ros.stamps import step_of_stamp
 
 
 class Rejected(ValueError):
     """An input message that fails its check; the text says why."""
+
+
+def decoder(msg_type: type):
+    """A function ``bytes -> message`` for a raw subscription of ``msg_type``; it raises :class:`Rejected`."""
+    if msg_type is JointState:
+        decode = cdr.decode_joint_state
+    elif msg_type is WrenchStamped:
+        decode = cdr.decode_wrench_stamped
+    else:
+        from rclpy.serialization import deserialize_message
+
+        def decode(data):
+            try:
+                return deserialize_message(bytes(data), msg_type)
+            except Exception as e:  # noqa: BLE001
+                raise ValueError(str(e)) from None
+
+    def checked(data):
+        try:
+            return decode(data)
+        except ValueError as e:
+            raise Rejected(f'undecodable {msg_type.__name__}: {e}') from None
+    return checked
 
 
 def step_of(msg, ts_ns: int) -> int:
@@ -66,30 +94,37 @@ def read_force_x(msg: WrenchStamped) -> float:
 
 
 class JointStateWriter:
-    """Fills one reused JointState per publish (no per-step allocation of the message)."""
+    """The CDR bytes of a JointState stamped ``t_k`` (fixed names and frame), for ``Publisher.publish``."""
 
     def __init__(self, names: Sequence[str], ts_ns: int, frame_id: str = '') -> None:
-        self.msg = JointState()
-        self.msg.name = list(names)
-        self.msg.header.frame_id = frame_id
+        self._enc = cdr.JointStateEncoder(list(names), frame_id)
         self.ts_ns = ts_ns
 
     def fill(self, k: int, position: Sequence[float] = (), velocity: Sequence[float] = (),
-             effort: Sequence[float] = ()) -> JointState:
-        set_stamp(self.msg.header.stamp, k, self.ts_ns)
-        self.msg.position = [float(v) for v in position]
-        self.msg.velocity = [float(v) for v in velocity]
-        self.msg.effort = [float(v) for v in effort]
-        return self.msg
+             effort: Sequence[float] = ()) -> bytes:
+        sec, nsec = divmod(k * self.ts_ns, 1_000_000_000)
+        return self._enc.encode(sec, nsec, position, velocity, effort)
 
 
 class WrenchWriter:
+    """The CDR bytes of a WrenchStamped stamped ``t_k`` with only ``force.x`` set."""
+
     def __init__(self, frame_id: str, ts_ns: int) -> None:
-        self.msg = WrenchStamped()
-        self.msg.header.frame_id = frame_id
+        self._enc = cdr.WrenchStampedEncoder(frame_id)
         self.ts_ns = ts_ns
 
-    def fill(self, k: int, force_x: float) -> WrenchStamped:
-        set_stamp(self.msg.header.stamp, k, self.ts_ns)
-        self.msg.wrench.force.x = float(force_x)
-        return self.msg
+    def fill(self, k: int, force_x: float) -> bytes:
+        sec, nsec = divmod(k * self.ts_ns, 1_000_000_000)
+        return self._enc.encode(sec, nsec, float(force_x))
+
+
+class ClockWriter:
+    """The CDR bytes of ``/clock`` at ``t_k``."""
+
+    def __init__(self, ts_ns: int) -> None:
+        self._enc = cdr.ClockEncoder()
+        self.ts_ns = ts_ns
+
+    def fill(self, k: int) -> bytes:
+        sec, nsec = divmod(k * self.ts_ns, 1_000_000_000)
+        return self._enc.encode(sec, nsec)

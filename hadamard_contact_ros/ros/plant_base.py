@@ -29,9 +29,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from hadamard_contact_ros.lockstep.barrier import Offer, StepBarrier
 from hadamard_contact_ros.lockstep.params import LoopParams
 from hadamard_contact_ros.ros import qos
-from hadamard_contact_ros.ros.messages import Rejected, step_of
+from hadamard_contact_ros.ros.messages import ClockWriter, Rejected, decoder, step_of
 from hadamard_contact_ros.ros.params import DeclaredParams
-from hadamard_contact_ros.ros.stamps import set_stamp
 from hadamard_contact_ros.ros.throttle import ThrottledLog
 
 EXIT_STALLED = 3
@@ -74,15 +73,16 @@ class SteppedPlantNode(Node):
         self._wall0 = 0.0
         self._cpu0 = 0.0
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', qos.CLOCK) if lp.publish_clock else None
-        self._clock_msg = ClockMsg()
+        self._clock_writer: ClockWriter | None = None
         for name, spec in inputs.items():
-            self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP)
+            self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP, raw=True)
         self._gate_timer = self.create_timer(0.02, self._start_gate, clock=self._steady)
         self._watch_timer = None
 
     def set_time_grid(self, ts: float, steps: int) -> None:
         """Subclasses call this once their model parameters are declared (before spinning)."""
         self.ts, self.ts_ns, self.steps = ts, int(round(ts * 1e9)), steps
+        self._clock_writer = ClockWriter(self.ts_ns)
 
     # -- to be provided by subclasses -------------------------------------------------------------
     def publish_state(self, k: int) -> None:
@@ -102,8 +102,11 @@ class SteppedPlantNode(Node):
         return self.barrier.step
 
     def _make_cb(self, name: str, spec: Input):
-        def cb(msg) -> None:
+        decode = decoder(spec.msg_type)
+
+        def cb(data) -> None:
             try:
+                msg = decode(data)
                 k = step_of(msg, self.ts_ns)
                 value = spec.parse(msg)
             except Rejected as e:
@@ -170,8 +173,7 @@ class SteppedPlantNode(Node):
             self._step_ns.append(time.monotonic_ns())
         self.publish_state(k)
         if self.clock_pub is not None:
-            set_stamp(self._clock_msg.clock, k, self.ts_ns)
-            self.clock_pub.publish(self._clock_msg)
+            self.clock_pub.publish(self._clock_writer.fill(k))
         self._last_send = time.monotonic()
 
     def _do_step(self, values: dict[str, Any]) -> None:

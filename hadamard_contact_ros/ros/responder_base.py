@@ -16,7 +16,7 @@ from rclpy.node import Node
 from hadamard_contact_ros.lockstep.barrier import Offer, Responder
 from hadamard_contact_ros.lockstep.params import ResponderParams
 from hadamard_contact_ros.ros import qos
-from hadamard_contact_ros.ros.messages import Rejected, step_of
+from hadamard_contact_ros.ros.messages import Rejected, decoder, step_of
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.plant_base import Input
 from hadamard_contact_ros.ros.throttle import ThrottledLog
@@ -46,13 +46,15 @@ class ResponderNode(Node):
         self.last_step = last
         self.responder = Responder(inputs, compute, stateful=stateful, cache=tp.answer_cache, last_step=last)
         for name, spec in inputs.items():
-            self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP)
+            self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP, raw=True)
 
     def _make_cb(self, name: str, spec: Input):
         free = self.timing.value.timing == 'free_running'
+        decode = decoder(spec.msg_type)
 
-        def cb(msg) -> None:
+        def cb(data) -> None:
             try:
+                msg = decode(data)
                 k = step_of(msg, self.ts_ns)
                 value = spec.parse(msg)
             except Rejected as e:
