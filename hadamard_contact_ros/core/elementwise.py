@@ -10,6 +10,8 @@ import numpy as np
 
 
 def clip(x, lo, hi):
+    if x.__class__ is float and lo.__class__ is float and hi.__class__ is float:  # the nodes' hot path
+        return lo if x < lo else hi if x > hi else x
     if isinstance(x, np.ndarray) or isinstance(lo, np.ndarray) or isinstance(hi, np.ndarray):
         return np.clip(x, lo, hi)
     return lo if x < lo else hi if x > hi else x
@@ -17,12 +19,18 @@ def clip(x, lo, hi):
 
 def positive_part(x):
     """``max(x, 0)``."""
+    if x.__class__ is float:
+        return x if x > 0.0 else 0.0
     if isinstance(x, np.ndarray):
         return np.maximum(x, 0.0)
     return x if x > 0.0 else 0.0
 
 
 def where(cond, a, b):
+    if cond is True:
+        return a
+    if cond is False:
+        return b
     if isinstance(cond, np.ndarray):
         return np.where(cond, a, b)
     return a if cond else b
