@@ -15,6 +15,7 @@ master_plant:
     position_min: -1.0
     position_max: 1.0
     publish_clock: true
+    command_timeout: 0.05  # free_running watchdog: older commands -> zero force [s]
 
 slave_plant:
   ros__parameters:
@@ -25,6 +26,7 @@ slave_plant:
     position_min: -1.0
     position_max: 1.0
     publish_clock: false
+    command_timeout: 0.05  # free_running watchdog: older commands -> zero force [s]
 
 bilateral_controller:
   ros__parameters:
@@ -39,6 +41,11 @@ bilateral_controller:
     virtual_damping: 0.1             # B_v [N s/m]
     force_sensing: rfob              # rfob | sensor
     force_limit: 100.0               # [N]
+    # Master-slave link (the controller is on the slave side; see hadamard_contact_ros/bilateral/channel.py).
+    channel_delay_steps: 0           # one-way delay [control periods]; stable up to 39 (docs/reliability.md)
+    channel_jitter_steps: 0          # extra one-way delay, uniform in 0..this [periods]
+    channel_loss: 0.0                # probability a sample is lost [0, 0.95]
+    channel_seed: 0                  # seed of the jitter/loss draws (deterministic per step)
 
 operator:
   ros__parameters:

@@ -3,7 +3,9 @@
 Publishes ``/<side>/joint_states`` for every step; takes ``/<side>/effort_command`` (controller) and
 ``/<side>/external_force`` (operator or environment) of the same step, then integrates one period with
 both held (:func:`hadamard_contact_ros.bilateral.device.device_step`). ``publish_clock`` makes it the
-graph's ``/clock`` (the master does in ``config/bilateral.yaml``).
+graph's ``/clock`` (the master does in ``config/bilateral.yaml``). The actuator saturates at
+``force_limit`` and the position stays within the end stops; free-running, a command older than
+``command_timeout`` is replaced by zero force (the watchdog, :mod:`hadamard_contact_ros.ros.plant_base`).
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ class PlantNode(SteppedPlantNode):
     def __init__(self, side: str, node_name: str | None = None) -> None:
         state_topic, command_topic, force_topic, joint = SIDES[side]
         inputs = {
-            'command': Input(command_topic, JointState, lambda m: read_joint_state(m, (joint,), 'e')[2][0]),
+            'command': Input(command_topic, JointState, lambda m: read_joint_state(m, (joint,), 'e')[2][0],
+                             safe=0.0),
             'external_force': Input(force_topic, WrenchStamped, read_force_x),
         }
         super().__init__(node_name or f'{side}_plant', inputs=inputs, state_topic=state_topic)

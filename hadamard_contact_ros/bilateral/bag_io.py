@@ -63,6 +63,7 @@ def run_messages(run: BilateralRun) -> Iterator[tuple[int, str, dict[str, Any]]]
                                         (run.v_sum[k], run.v_diff[k]), (run.f_sum[k], run.f_diff[k]))
         yield ns, T.DISTURBANCE, _joint_state(ns, T.MODE_NAMES, effort=(run.dis_sum[k], run.dis_diff[k]))
         yield ns, T.EXTERNAL_ESTIMATE, _joint_state(ns, T.MODE_NAMES, effort=(run.ext_sum[k], run.ext_diff[k]))
+        yield ns, T.SATURATION, _joint_state(ns, T.MODE_NAMES, effort=(run.ref_sum[k], run.ref_diff[k]))
 
 
 def write_run_bag(run: BilateralRun, path: str | Path, storage: str = 'mcap') -> Path:
@@ -88,6 +89,7 @@ _FIELDS: dict[str, list[tuple[str, int, str]]] = {
               ('velocity', 1, 'v_diff'), ('effort', 0, 'f_sum'), ('effort', 1, 'f_diff')],
     T.DISTURBANCE: [('effort', 0, 'dis_sum'), ('effort', 1, 'dis_diff')],
     T.EXTERNAL_ESTIMATE: [('effort', 0, 'ext_sum'), ('effort', 1, 'ext_diff')],
+    T.SATURATION: [('effort', 0, 'ref_sum'), ('effort', 1, 'ref_diff')],
 }
 
 

@@ -66,21 +66,32 @@ class ControllerOutput:
     accel_ref_diff: object
     saturated: object
     """True where a device force hit ``force_limit``."""
+    reference_sum: object = 0.0
+    """Modal force the control law asked for in the sum mode, before saturation [N] (``force_sum`` where
+    nothing saturates; published on ``/bilateral/saturation``)."""
+    reference_diff: object = 0.0
 
 
-def step(p: ControllerParams, s: ControllerState, x_m, v_m, x_s, v_s, sensed_master=None, sensed_slave=None
-         ) -> tuple[ControllerState, ControllerOutput]:
+def step(p: ControllerParams, s: ControllerState, x_m, v_m, x_s, v_s, sensed_master=None, sensed_slave=None,
+         applied_master=None, applied_slave=None) -> tuple[ControllerState, ControllerOutput]:
     """One control step. ``sensed_*`` are the external forces from the force topics (``f``-convention),
-    used when ``p.force_sensing == 'sensor'``."""
+    used when ``p.force_sensing == 'sensor'``. ``applied_*``, when given, are the forces the plants report
+    they applied over the previous period (their JointState effort): the observers then use those instead
+    of the controller's own record, which keeps them consistent when a command was delayed, lost or cut
+    by a plant's watchdog or force limit."""
     ts = p.ts
     x_vs, x_vd = to_modes2(x_m, x_s)
     v_vs, v_vd = to_modes2(v_m, v_s)
     jn = p.modal_nominal_mass
-    z_ds, dis_s = observer_update(s.z_dis_sum, s.applied_sum, v_vs, p.observer_cutoff, jn, ts)
-    z_dd, dis_d = observer_update(s.z_dis_diff, s.applied_diff, v_vd, p.observer_cutoff, jn, ts)
-    z_es, ext_s = observer_update(s.z_ext_sum, s.applied_sum, v_vs, p.reaction_observer_cutoff, jn, ts,
+    if applied_master is not None and applied_slave is not None:
+        prev_sum, prev_diff = forces_to_modes2(applied_master, applied_slave)
+    else:
+        prev_sum, prev_diff = s.applied_sum, s.applied_diff
+    z_ds, dis_s = observer_update(s.z_dis_sum, prev_sum, v_vs, p.observer_cutoff, jn, ts)
+    z_dd, dis_d = observer_update(s.z_dis_diff, prev_diff, v_vd, p.observer_cutoff, jn, ts)
+    z_es, ext_s = observer_update(s.z_ext_sum, prev_sum, v_vs, p.reaction_observer_cutoff, jn, ts,
                                   p.modal_nominal_damping)
-    z_ed, ext_d = observer_update(s.z_ext_diff, s.applied_diff, v_vd, p.reaction_observer_cutoff, jn, ts,
+    z_ed, ext_d = observer_update(s.z_ext_diff, prev_diff, v_vd, p.reaction_observer_cutoff, jn, ts,
                                   p.modal_nominal_damping)
     if p.force_sensing == 'sensor' and sensed_master is not None and sensed_slave is not None:
         fs, fd = forces_to_modes2(sensed_master, sensed_slave)
@@ -104,8 +115,9 @@ def step(p: ControllerParams, s: ControllerState, x_m, v_m, x_s, v_s, sensed_mas
     lim = p.force_limit
     f_m_sat, f_s_sat = clip(f_m, -lim, lim), clip(f_s, -lim, lim)
     saturated = (f_m_sat != f_m) | (f_s_sat != f_s)
+    ref_s, ref_d = f_vs, f_vd
     f_vs, f_vd = forces_to_modes2(f_m_sat, f_s_sat)
     new = ControllerState(z_ds, z_dd, z_es, z_ed, f_vs, f_vd)
     out = ControllerOutput(f_m_sat, f_s_sat, x_vs, x_vd, v_vs, v_vd, f_vs, f_vd, dis_s, dis_d, -ext_s, -ext_d,
-                           a_vs, a_vd, saturated)
+                           a_vs, a_vd, saturated, ref_s, ref_d)
     return new, out

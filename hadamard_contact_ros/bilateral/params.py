@@ -83,6 +83,16 @@ class ControllerParams:
                                choices=FORCE_SENSING)
     force_limit: float = param(100.0, 'actuator saturation per device |F| <= force_limit; the observers are '
                                'fed the saturated force (anti-windup)', unit='N', low=0.0, high=1e6)
+    channel_delay_steps: int = param(0, 'one-way delay of the master-slave link in control periods (the '
+                                     'controller is on the slave side: the master state reaches it, and its '
+                                     'master command reaches the master, this many steps late)', low=0,
+                                     high=10000, read_only=True)
+    channel_jitter_steps: int = param(0, 'extra one-way delay drawn per sample from 0..this many steps',
+                                      low=0, high=1000, read_only=True)
+    channel_loss: float = param(0.0, 'probability that a sample on the master-slave link is lost (the '
+                                'receiver holds the last one)', low=0.0, high=0.95, read_only=True)
+    channel_seed: int = param(0, 'seed of the link\'s jitter and loss draws (deterministic per step)', low=0,
+                              high=2**31 - 1, read_only=True)
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from hadamard_contact_ros.bilateral import controller as ctl
+from hadamard_contact_ros.bilateral.channel import link_of
 from hadamard_contact_ros.bilateral.config import BilateralConfig
 from hadamard_contact_ros.bilateral.device import device_step, model_of
 from hadamard_contact_ros.bilateral.operator import hand_force
@@ -49,6 +50,9 @@ class BilateralRun:
     dis_diff: np.ndarray
     ext_sum: np.ndarray
     ext_diff: np.ndarray
+    ref_sum: np.ndarray
+    """Modal force reference before saturation (``/bilateral/saturation``); equals ``f_sum`` unless saturated."""
+    ref_diff: np.ndarray
 
     @property
     def steps(self) -> int:
@@ -59,9 +63,9 @@ class BilateralRun:
 
 
 OUTPUT_FIELDS = ('x_sum', 'x_diff', 'v_sum', 'v_diff', 'force_sum', 'force_diff', 'disturbance_sum',
-                 'disturbance_diff', 'external_sum', 'external_diff')
+                 'disturbance_diff', 'external_sum', 'external_diff', 'reference_sum', 'reference_diff')
 RUN_FIELDS = ('x_sum', 'x_diff', 'v_sum', 'v_diff', 'f_sum', 'f_diff', 'dis_sum', 'dis_diff', 'ext_sum',
-              'ext_diff')
+              'ext_diff', 'ref_sum', 'ref_diff')
 
 
 def simulate(cfg: BilateralConfig) -> BilateralRun:
@@ -76,15 +80,20 @@ def simulate(cfg: BilateralConfig) -> BilateralRun:
     a_m = a_s = 0.0
     cs = ctl.ControllerState()
     sensor = pc.force_sensing == 'sensor'
+    link = link_of(pc)
     for k in range(n):
         state[k] = (x_m, v_m, a_m, x_s, v_s, a_s)
         t = k * ts
         f_h = hand_force(po, t, x_m, v_m)
         f_e = wall_force(pw, x_s, v_s)
-        cs, o = ctl.step(pc, cs, x_m, v_m, x_s, v_s, f_h if sensor else None, f_e if sensor else None)
-        out[k, :4] = (f_h, f_e, o.force_master, o.force_slave)
+        # The controller is on the slave side: the master's state crosses the link (channel.py).
+        xm_c, vm_c, am_c, fh_c = link.uplink.deliver(k, (x_m, v_m, a_m, f_h))
+        cs, o = ctl.step(pc, cs, xm_c, vm_c, x_s, v_s, fh_c if sensor else None, f_e if sensor else None,
+                         am_c, a_s)
+        cmd_m = link.downlink.deliver(k, o.force_master)
+        out[k, :4] = (f_h, f_e, cmd_m, o.force_slave)
         out[k, 4:] = [getattr(o, name) for name in OUTPUT_FIELDS]
-        x_m, v_m, a_m = device_step(mm, pm, x_m, v_m, o.force_master, f_h)
+        x_m, v_m, a_m = device_step(mm, pm, x_m, v_m, cmd_m, f_h)
         x_s, v_s, a_s = device_step(ms, ps, x_s, v_s, o.force_slave, f_e)
     state[n] = (x_m, v_m, a_m, x_s, v_s, a_s)
     cols = dict(zip(RUN_FIELDS, out[:, 4:].T))

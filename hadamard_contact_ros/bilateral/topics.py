@@ -19,7 +19,9 @@ MASTER_FORCE = '/master/external_force'
 SLAVE_FORCE = '/slave/external_force'
 """WrenchStamped from ``environment``: ``force.x`` = wall force f_e <= 0 on the slave at ``t_k``."""
 MASTER_COMMAND = '/master/effort_command'
-"""JointState ``[master_joint]`` with only ``effort``: actuator force for ``[t_k, t_{k+1})`` [N]."""
+"""JointState ``[master_joint]`` with only ``effort``: actuator force for ``[t_k, t_{k+1})`` [N]. With a
+master-slave delay (``channel_*`` parameters, :mod:`.channel`) this is the command as it *arrives* at the
+master at step ``k``, i.e. the one the controller computed ``d`` (+ jitter) steps earlier."""
 SLAVE_COMMAND = '/slave/effort_command'
 MODES = '/bilateral/modes'
 """JointState ``[sum, difference]``: position ``x_v = (1/2) H2 x`` [m], velocity [m/s], effort = applied
@@ -29,6 +31,16 @@ DISTURBANCE = '/bilateral/disturbance_estimate'
 EXTERNAL_ESTIMATE = '/bilateral/external_force_estimate'
 """JointState ``[sum, difference]``, effort = RFOB estimate of the modal external force ``H2 f``:
 sum = ``f_h + f_e`` (0 under the law of action and reaction), difference = ``f_h - f_e`` [N]."""
+SATURATION = '/bilateral/saturation'
+"""JointState ``[sum, difference]``, effort = the modal force the control law asked for, *before* the
+per-device saturation at ``force_limit`` [N]. Where nothing saturates it equals the ``/bilateral/modes``
+effort (the applied modal force); where a device hits its limit the two differ by the force that was cut,
+so saturation is visible mode by mode in the recorded modal signals. The observers are fed the applied
+force, never this one (anti-windup)."""
+DIAGNOSTICS = '/diagnostics'
+"""``diagnostic_msgs/DiagnosticArray`` from every loop node at 1 Hz wall time (not recorded in the bag by
+default): one status per node with the counts of rejected inputs by reason, late inputs, saturated steps,
+watchdog trips and channel statistics (see docs/reliability.md)."""
 CLOCK_TOPIC = '/clock'
 
 MASTER_JOINT = 'master_joint'
@@ -41,7 +53,7 @@ TYPES: dict[str, str] = {
     MASTER_STATE: JOINT_STATE, SLAVE_STATE: JOINT_STATE,
     MASTER_FORCE: WRENCH, SLAVE_FORCE: WRENCH,
     MASTER_COMMAND: JOINT_STATE, SLAVE_COMMAND: JOINT_STATE,
-    MODES: JOINT_STATE, DISTURBANCE: JOINT_STATE, EXTERNAL_ESTIMATE: JOINT_STATE,
+    MODES: JOINT_STATE, DISTURBANCE: JOINT_STATE, EXTERNAL_ESTIMATE: JOINT_STATE, SATURATION: JOINT_STATE,
     CLOCK_TOPIC: CLOCK,
 }
 LOOP_TOPICS = tuple(t for t in TYPES if t != CLOCK_TOPIC)

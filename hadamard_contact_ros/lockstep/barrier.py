@@ -72,13 +72,20 @@ class Responder(Generic[A]):
     responder that joined a run in progress, cannot continue it correctly). Stateless responders (the
     operator, the wall) answer any step. Steps ``>= last_step`` are not answered. Answers are cached
     (``cache`` most recent) and returned again when an input for an answered step is offered again.
+
+    ``sequential`` stateless responders answer any step only until their first answer (so one restarted
+    mid-run picks the run up where the plants are), then only the next step: a message for a step
+    already passed and no longer cached is stale, one for a later step is refused, so a stray or rogue
+    message stamped for a future step can never be answered and cached in place of the real one.
     """
 
     def __init__(self, inputs: Iterable[str], compute: Callable[[int, Mapping[str, Any]], A], *,
-                 stateful: bool, cache: int = 64, first_step: int = 0, last_step: int | None = None) -> None:
+                 stateful: bool, cache: int = 64, first_step: int = 0, last_step: int | None = None,
+                 sequential: bool = False) -> None:
         self.inputs = tuple(inputs)
         self._compute = compute
         self.stateful = stateful
+        self.sequential = sequential
         self._cache: OrderedDict[int, A] = OrderedDict()
         self._cache_size = cache
         self._pending: dict[int, dict[str, Any]] = {}
@@ -95,7 +102,7 @@ class Responder(Generic[A]):
             return self._count(Offer.DUPLICATE), [(step, self._cache[step])]
         if self.last_step is not None and step >= self.last_step:
             return self._count(Offer.FUTURE), []
-        if self.stateful and step != self.next_step:
+        if (self.stateful or (self.sequential and self.answered > 0)) and step != self.next_step:
             return self._count(Offer.STALE if step < self.next_step else Offer.FUTURE), []
         got = self._pending.setdefault(step, {})
         if name in got:

@@ -8,7 +8,12 @@ which inputs of which step it waits for; after ``stall_timeout`` without progres
 Optional pacing (``real_time_factor > 0``) sleeps to the wall clock.
 
 Free-running: a wall-clock timer steps the plant every ``Ts / real_time_factor`` (1 if 0) with the latest
-input of each kind (zero-order hold); inputs not stamped with the current step are counted as late.
+input of each kind (zero-order hold); inputs not stamped with the current step are counted as late, inputs
+stamped for a step the plant has not reached are refused. Watchdog: an input with a safe value (the
+actuator command: zero force) whose newest sample is older than ``command_timeout`` (by its stamp) is
+replaced by the safe value until a fresh one arrives; the trip and the recovery are logged and counted.
+
+Fault counters go to ``/diagnostics`` at 1 Hz and to the log when the run ends.
 
 Subclasses give the inputs (name -> topic, type, parser), how to publish the state and how to advance.
 """
@@ -27,6 +32,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from hadamard_contact_ros.lockstep.barrier import Offer, StepBarrier
 from hadamard_contact_ros.lockstep.params import LoopParams
 from hadamard_contact_ros.ros import qos
+from hadamard_contact_ros.ros.diagnostics import Diagnostics, summary
 from hadamard_contact_ros.ros.messages import Rejected, step_of
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.stamps import set_stamp
@@ -41,6 +47,9 @@ class Input:
     msg_type: type
     parse: Callable[[Any], Any]
     """Message -> value for :meth:`SteppedPlantNode.advance`; raises :class:`Rejected`."""
+    safe: Any = None
+    """Free-running watchdog: the value used while this input is older than ``command_timeout``
+    (None: no watchdog on this input)."""
 
 
 class SteppedPlantNode(Node):
@@ -60,6 +69,9 @@ class SteppedPlantNode(Node):
         self.rejects = ThrottledLog(self.get_logger())
         self.barrier = StepBarrier(inputs)
         self.late_inputs = 0
+        self.watchdog_trips = 0
+        self.watchdog_steps = 0
+        self._tripped: set[str] = set()
         self._latest: dict[str, tuple[int, Any]] = {}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._started = False
@@ -73,6 +85,14 @@ class SteppedPlantNode(Node):
             self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP)
         self._gate_timer = self.create_timer(0.02, self._start_gate, clock=self._steady)
         self._watch_timer = None
+        self.diagnostics = Diagnostics(self, self.counters)
+
+    def counters(self) -> dict[str, int]:
+        """Fault counters (``/diagnostics`` and the final log line)."""
+        return {'step': self.step, 'rejected': self.rejects.counts['rejected'],
+                'future': self.rejects.counts['future'], 'stale': self.rejects.counts['stale'],
+                'late': self.late_inputs, 'watchdog_trips': self.watchdog_trips,
+                'watchdog_steps': self.watchdog_steps}
 
     def set_time_grid(self, ts: float, steps: int) -> None:
         """Subclasses call this once their model parameters are declared (before spinning)."""
@@ -108,6 +128,10 @@ class SteppedPlantNode(Node):
 
     def _on_input(self, name: str, k: int, value: Any) -> None:
         if self.loop.value.timing == 'free_running':
+            if k > self.step:
+                self.rejects.warn('future', f'{self.inputs[name].topic}: input for step {k} while at step '
+                                  f'{self.step}; refused (no peer can answer a step not yet published)')
+                return
             prev = self._latest.get(name)
             if prev is None or k >= prev[0]:
                 self._latest[name] = (k, value)
@@ -119,7 +143,8 @@ class SteppedPlantNode(Node):
             self.rejects.warn('future', f'{self.inputs[name].topic}: input for step {k} while at step '
                               f'{self.step}; refused (a peer restarted or runs another experiment?)')
         elif verdict is Offer.STALE:
-            self.rejects.counts['stale'] += 1
+            self.rejects.warn('stale', f'{self.inputs[name].topic}: input for step {k}, already passed '
+                              f'(at step {self.step}); dropped')
         if self.barrier.complete:
             self._do_step(self.barrier.values())
 
@@ -182,7 +207,8 @@ class SteppedPlantNode(Node):
 
     def _finish(self) -> None:
         self.get_logger().info(f'finished at step {self.step} (t = {self.step * self.ts:g} s); '
-                               f'rejected inputs: {dict(self.rejects.counts) or 0}, late: {self.late_inputs}')
+                               f'rejected inputs: {dict(self.rejects.counts) or 0}, late: {self.late_inputs}; '
+                               f'fault counters: {summary(self.counters())}')
         if self._watch_timer is not None:
             self._watch_timer.cancel()
         self.done = True
@@ -207,13 +233,35 @@ class SteppedPlantNode(Node):
         if self.done:
             return
         values = {}
-        for name in self.inputs:
+        timeout = self.loop.value.command_timeout
+        for name, spec in self.inputs.items():
             latest = self._latest.get(name)
             if latest is None or latest[0] != self.step:
                 self.late_inputs += 1
             values[name] = latest[1] if latest is not None else self.hold_value(name)
+            if spec.safe is not None and timeout > 0.0:
+                self._watchdog(name, spec, latest, timeout, values)
         self.advance(values)
         self.barrier.advance()
         self._publish(self.step)
         if self.step >= self.steps:
             self._finish()
+
+    def _watchdog(self, name: str, spec: Input, latest: tuple[int, Any] | None, timeout: float,
+                  values: dict[str, Any]) -> None:
+        """Replace a too-old input by its safe value (free-running); log the trip and the recovery."""
+        newest = latest[0] if latest is not None else 0
+        age = (self.step - newest) * self.ts
+        if age > timeout:
+            values[name] = spec.safe
+            self.watchdog_steps += 1
+            if name not in self._tripped:
+                self._tripped.add(name)
+                self.watchdog_trips += 1
+                self.get_logger().error(f'watchdog: newest {spec.topic} is for step {newest}, {age:.3f} s old '
+                                        f'(> command_timeout {timeout:g} s) at step {self.step}; applying '
+                                        f'{spec.safe!r} (safe state) until fresh inputs arrive')
+        elif name in self._tripped:
+            self._tripped.discard(name)
+            self.get_logger().warning(f'watchdog: fresh {spec.topic} again at step {self.step}; resuming '
+                                      f'({self.watchdog_steps} steps at the safe value so far)')

@@ -4,6 +4,12 @@ Lockstep: inputs are offered to a :class:`Responder`, which computes step ``k`` 
 are in and returns cached answers for re-sent inputs; each answer is published stamped ``t_k``.
 Free-running: every message of the first (trigger) input is answered at once with the latest value of
 each other input (zero-order hold); other inputs not of the trigger's step are counted as late.
+
+Bad input is refused before it touches any state (:mod:`hadamard_contact_ros.ros.messages`: lengths, joint
+names, finiteness, off-grid stamps), and so are stamps outside the run (``>= duration``) or, in lockstep,
+for a step other than the next one once the node has answered (stateless responders are ``sequential``);
+each refusal is counted by reason and logged at most once per second. The counters go to ``/diagnostics``
+at 1 Hz and to the log when the node is stopped.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ from rclpy.node import Node
 from hadamard_contact_ros.lockstep.barrier import Offer, Responder
 from hadamard_contact_ros.lockstep.params import ResponderParams
 from hadamard_contact_ros.ros import qos
+from hadamard_contact_ros.ros.diagnostics import Diagnostics, summary
 from hadamard_contact_ros.ros.messages import Rejected, step_of
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.plant_base import Input
@@ -42,11 +49,25 @@ class ResponderNode(Node):
         self._compute = compute
         self._trigger = next(iter(inputs))
         self._latest: dict[str, tuple[int, Any]] = {}
+        self._free_window = max(1, int(round(1.0 / ts)))  # free-running: a jump of more than 1 s is refused
         last = int(round(tp.duration / ts)) if tp.duration > 0 else None
         self.last_step = last
-        self.responder = Responder(inputs, compute, stateful=stateful, cache=tp.answer_cache, last_step=last)
+        self.responder = Responder(inputs, compute, stateful=stateful, cache=tp.answer_cache, last_step=last,
+                                   sequential=True)
         for name, spec in inputs.items():
             self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP)
+        self.diagnostics = Diagnostics(self, self.counters)
+
+    def counters(self) -> dict[str, int]:
+        """Fault counters (``/diagnostics`` and the log line at the end); subclasses add theirs."""
+        r = self.responder
+        return {'answered': r.answered if r is not None else 0, 'rejected': self.rejects.counts['rejected'],
+                'future': self.rejects.counts['future'], 'stale': self.rejects.counts['stale'],
+                'late': self.late_inputs}
+
+    def close(self) -> None:
+        """Called by the runtime before the process exits: log the fault counters once."""
+        self.get_logger().info(f'fault counters: {summary(self.counters())}')
 
     def _make_cb(self, name: str, spec: Input):
         free = self.timing.value.timing == 'free_running'
@@ -62,18 +83,30 @@ class ResponderNode(Node):
                 self._free(name, k, value)
                 return
             verdict, answers = self.responder.offer(name, k, value)
-            if verdict is Offer.FUTURE and (self.last_step is None or k < self.last_step):
+            if verdict is Offer.FUTURE and self.last_step is not None and k > self.last_step:
+                self.rejects.warn('future', f'{spec.topic}: input for step {k}, beyond the run (last step '
+                                  f'{self.last_step}); refused')
+            elif verdict is Offer.FUTURE and (self.last_step is None or k < self.last_step):
                 self.rejects.warn('future', f'{spec.topic}: input for step {k}, but the next step to answer is '
                                   f'{self.responder.next_step}; refused (a plant restarted, or this node joined '
                                   f'a run in progress and cannot continue its state)')
             elif verdict is Offer.STALE:
-                self.rejects.counts['stale'] += 1
+                self.rejects.warn('stale', f'{spec.topic}: input for step {k}, already passed (next step '
+                                  f'{self.responder.next_step}); dropped')
             for step, answer in answers:
                 self._publish_answer(step, answer)
         return cb
 
     def _free(self, name: str, k: int, value: Any) -> None:
+        if self.last_step is not None and k > self.last_step:
+            self.rejects.warn('future', f'{self._inputs[name].topic}: input for step {k}, beyond the run '
+                              f'(last step {self.last_step}); refused')
+            return
         prev = self._latest.get(name)
+        if prev is not None and k > prev[0] + self._free_window:
+            self.rejects.warn('future', f'{self._inputs[name].topic}: input for step {k}, more than '
+                              f'{self._free_window} steps after the previous one ({prev[0]}); refused')
+            return
         if prev is None or k >= prev[0]:
             self._latest[name] = (k, value)
         if name != self._trigger or (self.last_step is not None and k >= self.last_step):
