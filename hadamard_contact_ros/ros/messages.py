@@ -1,8 +1,8 @@
 """Build and check the loop's standard messages. Checks raise :class:`Rejected` with the reason.
 
 A subscriber hands every message through a check before it touches state: wrong array lengths, unknown
-joint names, non-finite values and stamps off the ``k Ts`` grid are refused (the node counts and logs the
-rejection and keeps its last good state).
+joint names, non-finite or implausible values (``|v| > PLAUSIBLE``, in m, m/s or N) and stamps off the
+``k Ts`` grid are refused (the node counts and logs the rejection and keeps its last good state).
 """
 
 from __future__ import annotations
@@ -14,6 +14,11 @@ from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
 from hadamard_contact_ros.ros.stamps import set_stamp, step_of_stamp
+
+
+PLAUSIBLE = 1e6
+"""Largest magnitude accepted for a position [m], velocity [m/s] or force [N]; beyond it a value can only
+be garbage, and letting it in could overflow the observers to inf a few steps later."""
 
 
 class Rejected(ValueError):
@@ -30,8 +35,9 @@ def step_of(msg, ts_ns: int) -> int:
 
 def _finite(values: Sequence[float], what: str) -> None:
     for v in values:
-        if not math.isfinite(v):
-            raise Rejected(f'{what} is not finite ({v})')
+        if not -PLAUSIBLE <= v <= PLAUSIBLE:  # also false for nan
+            raise Rejected(f'{what} is not finite ({v})' if not math.isfinite(v) else
+                           f'{what} = {v:g} is beyond the plausible {PLAUSIBLE:g}')
 
 
 def read_joint_state(msg: JointState, joints: Sequence[str], need: str = 'pve') -> tuple[list[float], ...]:
