@@ -100,8 +100,11 @@ def _values(msg: Any, fields: list[tuple[str, int, str]]) -> list[float]:
     return out
 
 
-def run_from_bag(path: str | Path, ts: float | None = None) -> BilateralRun:
+def run_from_bag(path: str | Path, ts: float | None = None, accept=None) -> BilateralRun:
     """The run recorded in a bilateral bag (raises :class:`BagError` saying what is missing).
+
+    ``accept(topic, msg) -> bool``, if given, selects the messages to use (e.g. to leave out what a test's
+    fault injector published).
 
     ``ts`` defaults to the spacing of the master's state stamps. A run that ended early (a node died) gives
     shorter arrays: states up to the last step recorded on both plants, the rest up to one step less.
@@ -115,6 +118,8 @@ def run_from_bag(path: str | Path, ts: float | None = None) -> BilateralRun:
                            f'(experiments/bilateral.sh) or pass another bag')
         for m in bag.messages(list(_FIELDS)):
             msg = bag.deserialize(m)
+            if accept is not None and not accept(m.topic, msg):
+                continue
             ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             vals = _values(msg, _FIELDS[m.topic])
             seen = per_topic[m.topic].setdefault(ns, vals)

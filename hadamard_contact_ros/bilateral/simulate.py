@@ -68,8 +68,12 @@ RUN_FIELDS = ('x_sum', 'x_diff', 'v_sum', 'v_diff', 'f_sum', 'f_diff', 'dis_sum'
               'ext_diff', 'ref_sum', 'ref_diff')
 
 
-def simulate(cfg: BilateralConfig) -> BilateralRun:
-    """One scenario, on Python floats (fast for a single run)."""
+def simulate(cfg: BilateralConfig, controller_changes: dict | None = None) -> BilateralRun:
+    """One scenario, on Python floats (fast for a single run).
+
+    ``controller_changes`` maps a step to the :class:`ControllerParams` used from that step on: what a
+    run-time parameter change does to the node (it takes a change at its next step).
+    """
     n = cfg.steps
     ts = cfg.master.ts
     mm, ms = model_of(cfg.master), model_of(cfg.slave)
@@ -82,6 +86,8 @@ def simulate(cfg: BilateralConfig) -> BilateralRun:
     sensor = pc.force_sensing == 'sensor'
     link = link_of(pc)
     for k in range(n):
+        if controller_changes and k in controller_changes:
+            pc = controller_changes[k]
         state[k] = (x_m, v_m, a_m, x_s, v_s, a_s)
         t = k * ts
         f_h = hand_force(po, t, x_m, v_m)

@@ -90,6 +90,8 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
     finishing = ('bilateral_graph',) if all_in_one else PLANTS
     with DomainLease() as lease:
         sup = Supervisor(out / 'logs', lease.env())
+        # For tools that join the run while it goes (parameter clients, fault injection in tests).
+        (out / 'logs' / 'domain_id').write_text(f'{lease.domain_id}\n')
         specs = graph_specs(params_file, all_in_one, executor)
         t_start = time.monotonic()
         try:

@@ -1,0 +1,126 @@
+"""Helpers for fault-injection tests on a running graph: join its ROS domain, set parameters through the
+nodes' ``set_parameters`` services, publish garbage, read the nodes' fault counters."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rcl_interfaces.srv import SetParameters
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+
+from hadamard_contact_ros.ros import qos
+
+
+def wait_for(predicate: Callable[[], Any], timeout: float, what: str, proc=None) -> Any:
+    """Poll ``predicate`` until it returns something truthy (not a timing assertion: a generous bound)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        if proc is not None and proc.poll() is not None:
+            out, err = proc.communicate()
+            raise AssertionError(f'runner exited ({proc.returncode}) while waiting for {what}:\n{out}\n{err}')
+        time.sleep(0.05)
+    raise AssertionError(f'gave up waiting for {what}')
+
+
+def read_text(path: Path) -> str:
+    try:
+        return path.read_text(errors='replace')
+    except OSError:
+        return ''
+
+
+def domain_of(out: Path, proc=None) -> int:
+    f = out / 'logs' / 'domain_id'
+    return int(wait_for(lambda: read_text(f).strip(), 60, f'{f}', proc))
+
+
+def pids_of(out: Path) -> dict[str, int]:
+    return json.loads(read_text(out / 'logs' / 'pids.json') or '{}')
+
+
+def wait_started(out: Path, proc, timeout: float = 90.0) -> dict[str, int]:
+    """Until both plants logged 'starting'; returns the node pids."""
+    def started():
+        return all('starting:' in read_text(out / 'logs' / f'{p}.log') for p in ('master_plant', 'slave_plant'))
+    wait_for(started, timeout, 'the plants to start', proc)
+    return pids_of(out)
+
+
+def fault_counters(log: Path) -> dict[str, int]:
+    """The last 'fault counters: k=v ...' line of a node's log, as a dict (empty if none)."""
+    found = re.findall(r'fault counters: (.*)', read_text(log))
+    if not found or found[-1].strip() == 'none':
+        return {}
+    return {k: int(v) for k, v in (kv.split('=') for kv in found[-1].split())}
+
+
+def signal_pid(pid: int, sig: int) -> None:
+    try:
+        os.kill(pid, sig)
+    except ProcessLookupError:
+        pass
+
+
+def stop_runner(proc) -> None:
+    """SIGINT the runner (it stops its nodes), SIGKILL as the last resort."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.communicate(timeout=30)
+        except Exception:  # noqa: BLE001
+            proc.kill()
+            proc.communicate()
+
+
+class DomainClient:
+    """An rclpy context and node of our own in another run's domain (localhost discovery)."""
+
+    def __init__(self, domain_id: int, name: str = 'fault_injector') -> None:
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.ctx)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.step = -1
+        self.node.create_subscription(Clock, '/clock', self._on_clock, qos.CLOCK)
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.step = max(self.step, (msg.clock.sec * 1_000_000_000 + msg.clock.nanosec) // 1_000_000)
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=min(0.01, max(0.0, end - time.monotonic())))
+
+    def set_parameters(self, node: str, values: dict[str, Any], timeout: float = 30.0):
+        """Call ``/<node>/set_parameters`` (rcl_interfaces/srv/SetParameters); the per-parameter results."""
+        cli = self.node.create_client(SetParameters, f'/{node}/set_parameters')
+        try:
+            wait_for(lambda: cli.wait_for_service(timeout_sec=0.1), timeout, f'the {node} parameter service')
+            req = SetParameters.Request()
+            req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
+            fut = cli.call_async(req)
+            self.executor.spin_until_future_complete(fut, timeout_sec=timeout)
+            assert fut.done(), f'no answer from /{node}/set_parameters'
+            return fut.result().results
+        finally:
+            self.node.destroy_client(cli)
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ctx)
