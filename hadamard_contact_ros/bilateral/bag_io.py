@@ -93,6 +93,26 @@ _FIELDS: dict[str, list[tuple[str, int, str]]] = {
 }
 
 
+_PLAUSIBLE = 1e6  # the nodes' input check (hadamard_contact_ros.ros.messages.PLAUSIBLE)
+_NAMES = {T.MASTER_STATE: [T.MASTER_JOINT], T.SLAVE_STATE: [T.SLAVE_JOINT], T.MASTER_COMMAND: [T.MASTER_JOINT],
+          T.SLAVE_COMMAND: [T.SLAVE_JOINT]}
+
+
+def _well_formed(topic: str, msg: Any) -> bool:
+    """The checks every node applies to its inputs: names, lengths, finite and plausible values."""
+    if topic in (T.MASTER_FORCE, T.SLAVE_FORCE):
+        f, t = msg.wrench.force, msg.wrench.torque
+        return all(-_PLAUSIBLE <= v <= _PLAUSIBLE for v in (f.x, f.y, f.z, t.x, t.y, t.z))
+    names = list(_NAMES.get(topic, T.MODE_NAMES))
+    if list(msg.name) != names:
+        return False
+    for field in {name for name, _, _ in _FIELDS[topic]}:
+        arr = getattr(msg, field)
+        if len(arr) != len(names) or not all(-_PLAUSIBLE <= v <= _PLAUSIBLE for v in arr):
+            return False
+    return True
+
+
 def _values(msg: Any, fields: list[tuple[str, int, str]]) -> list[float]:
     out = []
     for name, i, _ in fields:
@@ -100,16 +120,25 @@ def _values(msg: Any, fields: list[tuple[str, int, str]]) -> list[float]:
     return out
 
 
-def run_from_bag(path: str | Path, ts: float | None = None, accept=None) -> BilateralRun:
+def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: bool = False,
+                 conflicts: str = 'raise', report: dict | None = None) -> BilateralRun:
     """The run recorded in a bilateral bag (raises :class:`BagError` saying what is missing).
 
     ``accept(topic, msg) -> bool``, if given, selects the messages to use (e.g. to leave out what a test's
-    fault injector published).
+    fault injector published). Messages the nodes themselves would refuse (wrong names or lengths,
+    non-finite or implausible values) are left out and counted in ``report['malformed']``. Two different
+    messages with the same stamp on a topic raise :class:`BagError` (two runs in one bag?), or with
+    ``conflicts='first'`` the first recorded is kept and the others counted in ``report['conflicts']``
+    (a foreign publisher on the graph's topics: only DDS security keeps it out). ``hold`` is for free-running bags, where a step may have no answer (the
+    plants held the previous one): every step with both states counts, and an answer missing at a step is
+    the previous one (0 before the first).
 
     ``ts`` defaults to the spacing of the master's state stamps. A run that ended early (a node died) gives
     shorter arrays: states up to the last step recorded on both plants, the rest up to one step less.
     """
     per_topic: dict[str, dict[int, list[float]]] = {t: {} for t in _FIELDS}
+    counts = report if report is not None else {}
+    counts.update(malformed=0, conflicts=0)
     with open_bag(path) as bag:
         present = {c.topic for c in bag.connections}
         missing = [t for t in (T.MASTER_STATE, T.SLAVE_STATE) if t not in present]
@@ -120,10 +149,15 @@ def run_from_bag(path: str | Path, ts: float | None = None, accept=None) -> Bila
             msg = bag.deserialize(m)
             if accept is not None and not accept(m.topic, msg):
                 continue
+            if not _well_formed(m.topic, msg):
+                counts['malformed'] += 1
+                continue
             ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             vals = _values(msg, _FIELDS[m.topic])
             seen = per_topic[m.topic].setdefault(ns, vals)
-            if seen != vals:
+            if seen != vals and conflicts == 'first':
+                counts['conflicts'] += 1
+            elif seen != vals:
                 raise BagError(f'{path}: {m.topic} has two different messages stamped {ns} ns '
                                f'({seen} vs {vals}): two runs in one bag?')
     stamps = sorted(per_topic[T.MASTER_STATE])
@@ -153,13 +187,20 @@ def run_from_bag(path: str | Path, ts: float | None = None, accept=None) -> Bila
     if n_states < 2:
         raise BagError(f'{path}: the plants\' states do not start at t = 0 with period {ts} s')
     answered = [contiguous(t) for t in (T.MASTER_FORCE, T.SLAVE_FORCE, T.MASTER_COMMAND, T.SLAVE_COMMAND)]
-    n = min([n_states - 1] + answered)
-    if n < 1:
+    n = n_states - 1 if hold else min([n_states - 1] + answered)
+    if n < 1 or (hold and not all(per_topic[t] for t in (T.MASTER_COMMAND, T.SLAVE_COMMAND))):
         raise BagError(f'{path}: no step was answered (no forces or commands recorded)')
     cols: dict[str, np.ndarray] = {}
     for topic, fields in _FIELDS.items():
         count = n + 1 if topic in (T.MASTER_STATE, T.SLAVE_STATE) else n
         arr = series(topic, count)
+        if hold and topic not in (T.MASTER_STATE, T.SLAVE_STATE):
+            last = np.zeros(arr.shape[1])
+            for k in range(count):
+                if np.isnan(arr[k]).all():
+                    arr[k] = last
+                else:
+                    last = arr[k]
         for j, (_, _, attr) in enumerate(fields):
             cols[attr] = arr[:, j]
     return BilateralRun(ts=ts, t=np.arange(n + 1) * ts, **cols)

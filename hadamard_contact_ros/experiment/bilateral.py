@@ -195,7 +195,12 @@ def main(argv: list[str] | None = None) -> None:
             print(f'bilateral: running {name} graph -> {where}', flush=True)
             summary = run_graph(a.config, name, sets, where, a.storage, a.all_in_one, a.executor, a.timeout)
             (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
-            run = run_from_bag(where / 'bag')
+            seen: dict[str, int] = {}
+            run = run_from_bag(where / 'bag', hold=a.timing == 'free_running', conflicts='first', report=seen)
+            if seen['malformed'] or seen['conflicts']:
+                print(f'bilateral: warning: the bag holds {seen["malformed"]} malformed messages (left out) and '
+                      f'{seen["conflicts"]} that contradict an earlier one for the same step (the first kept): '
+                      f'something else published on the graph\'s topics', file=sys.stderr, flush=True)
             cfg = load_config(a.config, parse_overrides(sets))
             m = report_run(run, where, name, cfg.wall.position if cfg.wall.enabled else None,
                            {'source': 'graph', 'steps_per_second': summary['steps_per_second'],

@@ -25,9 +25,9 @@ class LoopParams:
                                  '(exit code 3); 0 = wait forever', unit='s', low=0.0, high=1e6)
     min_subscribers: int = param(0, 'before step 0, wait until the state topic has this many subscribers '
                                  '(e.g. controller, operator and recorder)', low=0, high=1000, read_only=True)
-    command_timeout: float = param(0.05, 'free_running watchdog: a command whose stamp is older than this '
-                                   '(simulated time) is replaced by zero actuator force until a fresh one '
-                                   'arrives; 0 = off', unit='s', low=0.0, high=1e6)
+    command_timeout: float = param(0.05, 'free_running watchdog: when no command has arrived for this long '
+                                   '(simulated time: wall time x real_time_factor), apply zero actuator force '
+                                   'until a fresh one arrives; 0 = off', unit='s', low=0.0, high=1e6)
     start_timeout: float = param(60.0, 'wall time to wait for inputs and subscribers before step 0 '
                                  '(exit code 3)', unit='s', low=0.0, high=1e6, read_only=True)
 

@@ -9,9 +9,12 @@ Optional pacing (``real_time_factor > 0``) sleeps to the wall clock.
 
 Free-running: a wall-clock timer steps the plant every ``Ts / real_time_factor`` (1 if 0) with the latest
 input of each kind (zero-order hold); inputs not stamped with the current step are counted as late, inputs
-stamped for a step the plant has not reached are refused. Watchdog: an input with a safe value (the
-actuator command: zero force) whose newest sample is older than ``command_timeout`` (by its stamp) is
-replaced by the safe value until a fresh one arrives; the trip and the recovery are logged and counted.
+stamped more than 1 s beyond the plant's step are refused. Watchdog: an input with a safe value (the
+actuator command: zero force) of which nothing has arrived for ``command_timeout`` (simulated seconds, i.e.
+``command_timeout / real_time_factor`` of wall time, as a hardware watchdog counts) is replaced by the safe
+value until a fresh one arrives; the trip and the recovery are logged and counted. (By arrival, not by
+stamp: free-running plants tick on their own timers, so a command's stamp, the step of the state the
+controller answered, is not the receiving plant's step.)
 
 Fault counters go to ``/diagnostics`` at 1 Hz and to the log when the run ends.
 
@@ -72,6 +75,7 @@ class SteppedPlantNode(Node):
         self.watchdog_trips = 0
         self.watchdog_steps = 0
         self._tripped: set[str] = set()
+        self._arrived: dict[str, float] = {}
         self._latest: dict[str, tuple[int, Any]] = {}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._started = False
@@ -97,6 +101,7 @@ class SteppedPlantNode(Node):
     def set_time_grid(self, ts: float, steps: int) -> None:
         """Subclasses call this once their model parameters are declared (before spinning)."""
         self.ts, self.ts_ns, self.steps = ts, int(round(ts * 1e9)), steps
+        self._free_window = max(1, int(round(1.0 / ts)))
 
     # -- to be provided by subclasses -------------------------------------------------------------
     def publish_state(self, k: int) -> None:
@@ -128,13 +133,16 @@ class SteppedPlantNode(Node):
 
     def _on_input(self, name: str, k: int, value: Any) -> None:
         if self.loop.value.timing == 'free_running':
-            if k > self.step:
+            if k > self.step + self._free_window:
+                # Free-running plants tick on their own timers, so a command stamped with the other plant's
+                # step may be a little ahead; more than 1 s ahead only comes from a wrong or rogue peer.
                 self.rejects.warn('future', f'{self.inputs[name].topic}: input for step {k} while at step '
-                                  f'{self.step}; refused (no peer can answer a step not yet published)')
+                                  f'{self.step}; refused (more than {self._free_window} steps ahead)')
                 return
             prev = self._latest.get(name)
             if prev is None or k >= prev[0]:
                 self._latest[name] = (k, value)
+            self._arrived[name] = time.monotonic()
             return
         if not self._started or self.done:
             return
@@ -250,17 +258,17 @@ class SteppedPlantNode(Node):
     def _watchdog(self, name: str, spec: Input, latest: tuple[int, Any] | None, timeout: float,
                   values: dict[str, Any]) -> None:
         """Replace a too-old input by its safe value (free-running); log the trip and the recovery."""
-        newest = latest[0] if latest is not None else 0
-        age = (self.step - newest) * self.ts
+        rtf = self.loop.value.real_time_factor or 1.0
+        age = (time.monotonic() - self._arrived.get(name, self._wall0)) * rtf  # in simulated seconds
         if age > timeout:
             values[name] = spec.safe
             self.watchdog_steps += 1
             if name not in self._tripped:
                 self._tripped.add(name)
                 self.watchdog_trips += 1
-                self.get_logger().error(f'watchdog: newest {spec.topic} is for step {newest}, {age:.3f} s old '
-                                        f'(> command_timeout {timeout:g} s) at step {self.step}; applying '
-                                        f'{spec.safe!r} (safe state) until fresh inputs arrive')
+                self.get_logger().error(f'watchdog: no {spec.topic} for {age:.3f} s (> command_timeout '
+                                        f'{timeout:g} s) at step {self.step}; applying {spec.safe!r} (the safe '
+                                        f'state) until fresh inputs arrive')
         elif name in self._tripped:
             self._tripped.discard(name)
             self.get_logger().warning(f'watchdog: fresh {spec.topic} again at step {self.step}; resuming '

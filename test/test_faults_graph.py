@@ -1,0 +1,371 @@
+"""Faults injected into the real bilateral graph (node processes over DDS, issue 6): bad parameters at
+start-up and at run time, a rogue publisher, a paused controller in free-running and in lockstep mode, and
+two experiments at once. Every process runs in a leased ROS domain with localhost discovery; no assertion
+depends on how fast anything runs (waits are generous bounds, not measurements).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+
+from fault_helpers import (DomainClient, domain_of, fault_counters, read_text, signal_pid, stop_runner, wait_for,
+                           wait_started)
+from graph_helpers import REPO, no_process_left, run_experiment, start_experiment
+from hadamard_contact_ros.bag.reader import open_bag
+from hadamard_contact_ros.bilateral import topics as T
+from hadamard_contact_ros.bilateral.bag_io import run_from_bag
+from hadamard_contact_ros.bilateral.config import load_config, with_values
+from hadamard_contact_ros.bilateral.simulate import simulate
+from hadamard_contact_ros.experiment.domain import DomainLease
+from hadamard_contact_ros.ros import qos
+from hadamard_contact_ros.ros.stamps import set_stamp
+
+pytestmark = pytest.mark.graph
+RUNNER = 'hadamard_contact_ros.experiment.bilateral'
+TS_NS = 1_000_000
+
+
+def assert_equals_simulate(run, offline, atol=1e-9):
+    assert run.steps == offline.steps
+    for name, g in run.arrays().items():
+        o = getattr(offline, name)
+        assert np.all(np.isfinite(g)), f'{name} has gaps'
+        np.testing.assert_allclose(g, o, rtol=0, atol=atol, err_msg=name)
+
+
+# --- parameters --------------------------------------------------------------------------------------------
+
+BAD_STARTUP = {
+    'master_plant': ('mass', '-1.0'),
+    'slave_plant': ('force_limit', '-5.0'),
+    'operator': ('profile', 'wobble'),
+    'environment': ('stiffness', '1'),  # an integer for a float parameter
+    'bilateral_controller': ('channel_loss', '2.0'),
+    'bilateral_graph': ('kp', '-900.0'),
+    'bag_recorder': ('storage', 'bogus'),
+}
+
+
+def test_every_executable_refuses_a_bad_startup_parameter():
+    """One bad value each: exit code 2 and one line on stderr naming the parameter and what it accepts."""
+    with DomainLease() as lease:
+        env = lease.env()
+
+        def run(item):
+            exe, (name, value) = item
+            return exe, name, subprocess.run([str(Path(sys.executable).parent / exe), '--ros-args', '-p',
+                                              f'{name}:={value}'], capture_output=True, text=True, env=env,
+                                             timeout=60, cwd=REPO)
+
+        with ThreadPoolExecutor(4) as pool:
+            results = list(pool.map(run, BAD_STARTUP.items()))
+    for exe, name, r in results:
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        assert r.returncode == 2, (exe, r.returncode, r.stderr)
+        assert len(lines) == 1, (exe, lines)
+        assert lines[0].startswith(f'{exe}: parameter error: {name}') and 'expected' in lines[0], lines[0]
+
+
+def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
+    """While the graph runs: bad values are refused with the reason, good ones (gains, force limit, the
+    controller variant) are taken at the next step; the bag equals simulate with the change at that step."""
+    out = tmp_path / 'params'
+    p = start_experiment(RUNNER, '--duration', '2.0', '--real-time-factor', '1.0', '--out', str(out))
+    client = None
+    try:
+        wait_started(out, p)
+        client = DomainClient(domain_of(out, p))
+        wait_for(lambda: client.spin(0.05) or client.step > 100, 60, 'the run to pass step 100', p)
+        bad = client.set_parameters('bilateral_controller', {'kp': -5.0})[0]
+        assert not bad.successful and 'kp' in bad.reason and 'range' in bad.reason, bad.reason
+        bad = client.set_parameters('bilateral_controller', {'controller': 'bogus'})[0]
+        assert not bad.successful and 'modal' in bad.reason, bad.reason
+        bad = client.set_parameters('bilateral_controller', {'channel_delay_steps': 3})[0]
+        assert not bad.successful and 'read-only' in bad.reason, bad.reason
+        bad = client.set_parameters('bilateral_controller', {'kv': 60})[0]  # int for a float
+        assert not bad.successful and bad.reason, bad.reason
+        bad = client.set_parameters('master_plant', {'position_min': 5.0})[0]  # above position_max
+        assert not bad.successful and 'position_max' in bad.reason, bad.reason
+        good = client.set_parameters('bilateral_controller', {'kp': 400.0, 'force_limit': 5.0,
+                                                              'controller': 'position_symmetric_dob'})
+        assert all(r.successful for r in good), [r.reason for r in good]
+        stdout, stderr = p.communicate(timeout=120)
+    finally:
+        if client is not None:
+            client.close()
+        stop_runner(p)
+    assert p.returncode == 0, stdout + stderr
+    log = read_text(out / 'logs' / 'bilateral_controller.log')
+    assert 'parameters accepted, applied at the next step' in log
+    import re
+    found = re.findall(r'step (\d+): now running controller position_symmetric_dob \(kp 400, kv 60, '
+                       r'force_limit 5\)', log)
+    assert len(found) == 1, log[-2000:]
+    k = int(found[0])
+    cfg = load_config(out / 'params.yaml')
+    changed = with_values(cfg, 'bilateral_controller', kp=400.0, force_limit=5.0,
+                          controller='position_symmetric_dob')
+    run = run_from_bag(out / 'bag')
+    assert 100 < k < run.steps
+    assert_equals_simulate(run, simulate(cfg, {k: changed.controller}))
+    # Visible in the recording: from step k the commands stay within the new 5 N limit, before they did not
+    # have to, and the run differs from the unchanged one from step k+1 on.
+    assert np.max(np.abs(run.cmd_s[k:])) <= 5.0
+    plain = simulate(cfg)
+    assert np.array_equal(run.x_m[:k + 1], plain.x_m[:k + 1]) or np.allclose(run.x_m[:k + 1], plain.x_m[:k + 1],
+                                                                             atol=1e-12)
+    assert np.max(np.abs(run.cmd_m[k:] - plain.cmd_m[k:])) > 1e-3
+
+
+# --- a rogue publisher ---------------------------------------------------------------------------------
+
+ROGUE = 'rogue'
+"""frame_id of every rogue message: only this test's bag reader uses it (the nodes never look at it)."""
+
+STATE_TOPICS = {T.MASTER_STATE: T.MASTER_JOINT, T.SLAVE_STATE: T.SLAVE_JOINT}
+COMMAND_TOPICS = {T.MASTER_COMMAND: T.MASTER_JOINT, T.SLAVE_COMMAND: T.SLAVE_JOINT}
+FORCE_TOPICS = (T.MASTER_FORCE, T.SLAVE_FORCE)
+SUBSCRIBERS = {T.MASTER_STATE: 2, T.SLAVE_STATE: 2, T.MASTER_COMMAND: 1, T.SLAVE_COMMAND: 1,
+               T.MASTER_FORCE: 1, T.SLAVE_FORCE: 1}
+"""Loop nodes that check each topic (controller + operator or environment; a plant)."""
+
+# (kind, counter it must land in): content faults are 'rejected'; stamps for a step that is not the one
+# expected are 'future' (later, or beyond the run) or 'stale' (passed and no longer cached).
+KINDS = [('nan', 'rejected'), ('inf', 'rejected'), ('huge', 'rejected'), ('length', 'rejected'),
+         ('name', 'rejected'), ('off_grid', 'rejected'), ('negative', 'rejected'), ('past', 'stale'),
+         ('future', 'future'), ('beyond_run', 'future')]
+WRENCH_KINDS = [('nan', 'rejected'), ('inf', 'rejected'), ('huge', 'rejected'), ('torque', 'rejected'),
+                ('off_grid', 'rejected'), ('negative', 'rejected'), ('past', 'stale'), ('future', 'future'),
+                ('beyond_run', 'future')]
+
+
+def _stamp(msg, k: int, kind: str) -> None:
+    set_stamp(msg.header.stamp, k, TS_NS)
+    if kind == 'off_grid':
+        msg.header.stamp.nanosec += TS_NS // 3
+    elif kind == 'negative':
+        msg.header.stamp.sec = -5
+
+
+def rogue_message(topic: str, kind: str, k_now: int, steps: int):
+    k = {'past': max(0, k_now - 500), 'future': k_now + 1000, 'beyond_run': steps + 1000}.get(kind, k_now)
+    if k == steps:  # the plants' last state: not answered, but not an error either
+        k += 1
+    bad = {'nan': math.nan, 'inf': -math.inf, 'huge': 1e12}.get(kind, 0.01)
+    if topic in FORCE_TOPICS:
+        m = WrenchStamped()
+        m.header.frame_id = ROGUE
+        _stamp(m, k, kind)
+        m.wrench.force.x = bad
+        if kind == 'torque':
+            m.wrench.torque.y = math.nan
+        return m
+    m = JointState()
+    m.header.frame_id = ROGUE
+    _stamp(m, k, kind)
+    joint = STATE_TOPICS.get(topic) or COMMAND_TOPICS[topic]
+    m.name = ['elbow'] if kind == 'name' else [joint]
+    n = 2 if kind == 'length' else 1
+    if topic in STATE_TOPICS:
+        m.position, m.velocity, m.effort = [bad] * n, [0.0] * n, [0.0] * n
+    else:
+        m.effort = [bad] * n
+    return m
+
+
+def test_rogue_publisher_changes_nothing_and_is_counted(tmp_path):
+    """A node in the run's domain publishes malformed messages, and well-formed ones stamped for steps
+    that are not the current one, on every input topic of every loop node while a lockstep run goes. The
+    graph's own messages still equal ``simulate``; every rogue message is refused and counted."""
+    out = tmp_path / 'rogue'
+    steps = 2000
+    p = start_experiment(RUNNER, '--duration', '2.0', '--real-time-factor', '1.0', '--out', str(out))
+    client = None
+    sent = {t: {} for t in SUBSCRIBERS}
+    diagnostics = {}
+    try:
+        wait_started(out, p)
+        client = DomainClient(domain_of(out, p), 'rogue')
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        def on_diag(msg):
+            for s in msg.status:
+                diagnostics[s.name] = {kv.key: kv.value for kv in s.values}
+
+        client.node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+        pubs = {t: client.node.create_publisher(WrenchStamped if t in FORCE_TOPICS else JointState, t, qos.LOOP)
+                for t in SUBSCRIBERS}
+        wait_for(lambda: client.spin(0.05) or client.step > 200, 60, 'the run to pass step 200', p)
+        wait_for(lambda: all(pub.get_subscription_count() >= SUBSCRIBERS[t] for t, pub in pubs.items()), 30,
+                 'the rogue publishers to match')
+        rounds = 0
+        while client.step < steps - 600 and rounds < 8 and p.poll() is None:
+            for topic, pub in pubs.items():
+                for kind, counter in (WRENCH_KINDS if topic in FORCE_TOPICS else KINDS):
+                    pub.publish(rogue_message(topic, kind, client.step, steps))
+                    sent[topic][counter] = sent[topic].get(counter, 0) + 1
+            rounds += 1
+            client.spin(0.1)
+        assert rounds >= 3, 'the run ended before the rogue could act'
+        for pub in pubs.values():
+            pub.wait_for_all_acked()
+        stdout, stderr = p.communicate(timeout=120)
+        client.spin(0.2)
+    finally:
+        if client is not None:
+            client.close()
+        stop_runner(p)
+    assert p.returncode == 0, stdout + stderr
+
+    # 1. The loop's own messages equal simulate.
+    run = run_from_bag(out / 'bag', accept=lambda topic, msg: msg.header.frame_id != ROGUE)
+    assert_equals_simulate(run, simulate(load_config(out / 'params.yaml')))
+
+    # 2. Every rogue message was refused by every node that reads the topic, and counted by reason.
+    counters = {n: fault_counters(out / 'logs' / f'{n}.log') for n in
+                ('master_plant', 'slave_plant', 'bilateral_controller', 'operator', 'environment')}
+    reads = {'master_plant': [T.MASTER_COMMAND, T.MASTER_FORCE], 'slave_plant': [T.SLAVE_COMMAND, T.SLAVE_FORCE],
+             'bilateral_controller': [T.MASTER_STATE, T.SLAVE_STATE], 'operator': [T.MASTER_STATE],
+             'environment': [T.SLAVE_STATE]}
+    total = 0
+    for node, topics in reads.items():
+        c = counters[node]
+        expect = {k: sum(sent[t].get(k, 0) for t in topics) for k in ('rejected', 'future', 'stale')}
+        assert c.get('rejected', 0) == expect['rejected'], (node, c, expect)
+        # A well-formed message for another step is refused either as 'future' or, if the run got there
+        # first (a paced run catching up after a slow moment), as 'stale': never taken.
+        assert c.get('future', 0) + c.get('stale', 0) == expect['future'] + expect['stale'], (node, c, expect)
+        assert c.get('future', 0) > 0 and c.get('stale', 0) > 0, (node, c)
+        total += sum(expect.values())
+    assert total >= 3 * (len(KINDS) * 4 + len(WRENCH_KINDS) * 2)
+    (out / 'rogue.json').write_text(json.dumps({'sent': sent, 'counters': counters}, indent=1))
+    # 3. The same counters went out on /diagnostics (1 Hz), the standard diagnostic_msgs type.
+    assert {'master_plant', 'bilateral_controller'} <= set(diagnostics), diagnostics
+    assert int(diagnostics['bilateral_controller']['rejected']) > 0
+    print(f'\nrogue: {sum(sum(v.values()) for v in sent.values())} messages sent, {total} refusals counted '
+          f'by 5 nodes: {counters}')
+
+
+# --- a paused controller ----------------------------------------------------------------------------------
+
+def _raw_states(bag_path, topic):
+    """{step: (position, velocity, effort)} of a state topic, by stamp."""
+    out = {}
+    with open_bag(bag_path) as bag:
+        for m in bag.messages([topic]):
+            msg = bag.deserialize(m)
+            k = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) // TS_NS
+            out[k] = (msg.position[0], msg.velocity[0], msg.effort[0])
+    return out
+
+
+def test_free_running_watchdog_zeroes_the_actuators_and_resumes(tmp_path):
+    """Free-running, the controller is paused (SIGSTOP) for a while: after command_timeout the plants apply
+    zero force (logged), and when it continues (SIGCONT) the commands are taken again and tracking recovers."""
+    out = tmp_path / 'free'
+    p = start_experiment(RUNNER, '--timing', 'free_running', '--real-time-factor', '0.25', '--duration', '1.5',
+                         '--out', str(out))
+    pids = {}
+    try:
+        pids = wait_started(out, p)
+        time.sleep(1.0)
+        signal_pid(pids['bilateral_controller'], signal.SIGSTOP)
+        master_log = out / 'logs' / 'master_plant.log'
+        wait_for(lambda: 'watchdog: no /master/effort_command' in read_text(master_log), 60,
+                 'the master watchdog to trip', p)
+        time.sleep(0.5)
+        signal_pid(pids['bilateral_controller'], signal.SIGCONT)
+        stdout, stderr = p.communicate(timeout=180)
+    finally:
+        if pids:
+            signal_pid(pids['bilateral_controller'], signal.SIGCONT)
+        stop_runner(p)
+    assert p.returncode == 0, stdout + stderr
+    for plant, topic in (('master_plant', T.MASTER_COMMAND), ('slave_plant', T.SLAVE_COMMAND)):
+        log = read_text(out / 'logs' / f'{plant}.log')
+        assert f'watchdog: no {topic}' in log and 'applying 0.0 (the safe state)' in log, plant
+        assert f'watchdog: fresh {topic} again' in log, plant
+        c = fault_counters(out / 'logs' / f'{plant}.log')
+        assert c['watchdog_trips'] >= 1 and c['watchdog_steps'] > 10, c
+    m = _raw_states(out / 'bag', T.MASTER_STATE)
+    s = _raw_states(out / 'bag', T.SLAVE_STATE)
+    steps = sorted(set(m) & set(s))
+    assert steps[-1] == 1500
+    x_m = np.array([m[k][0] for k in steps])
+    x_s = np.array([s[k][0] for k in steps])
+    eff = np.array([m[k][2] for k in steps])
+    assert np.all(np.isfinite(x_m)) and np.all(np.isfinite(x_s))
+    # A stretch of zero applied force while paused, with force again after it.
+    zero = np.flatnonzero(eff == 0.0)
+    zero = zero[zero > 50]
+    assert zero.size > 10
+    assert np.any(eff[zero[-1] + 1:] != 0.0)
+    # Recovered: at the end the slave tracks the master again (free motion, no wall reached by 1.5 s).
+    assert abs(x_m[-1] - x_s[-1]) < 1e-3
+    assert no_process_left(pids) == []
+
+
+def test_lockstep_stalled_controller_names_the_missing_input(tmp_path):
+    """Lockstep, the controller hangs (SIGSTOP): the plants wait, saying which inputs of which step they
+    wait for; after stall_timeout they give up (exit 3) and the runner stops the run with exit 1 naming the
+    node and the missing inputs; the bag up to there is kept and readable."""
+    out = tmp_path / 'stall'
+    p = start_experiment(RUNNER, '--duration', '30', '--real-time-factor', '1.0', '--out', str(out),
+                         '--set', 'master_plant.stall_timeout=3.0', '--set', 'slave_plant.stall_timeout=3.0')
+    pids = {}
+    try:
+        pids = wait_started(out, p)
+        time.sleep(0.5)
+        signal_pid(pids['bilateral_controller'], signal.SIGSTOP)
+        stdout, stderr = p.communicate(timeout=120)
+    finally:
+        if pids:
+            signal_pid(pids['bilateral_controller'], signal.SIGCONT)
+        stop_runner(p)
+    assert p.returncode == 1, stdout + stderr
+    assert 'FAILED' in stderr and ('master_plant' in stderr or 'slave_plant' in stderr), stderr
+    assert 'exit code 3' in stderr and 'waiting for /' in stderr and '_command' in stderr, stderr
+    log = read_text(out / 'logs' / 'master_plant.log')
+    assert 'waiting for /master/effort_command; re-publishing the state' in log
+    assert 'stalled at step' in log and 'waiting for /master/effort_command' in log
+    assert no_process_left(pids) == []
+    run = run_from_bag(out / 'bag')
+    assert 100 < run.steps < 30000
+    assert_equals_simulate(run, simulate(load_config(out / 'params.yaml',
+                                                     {'**': {'duration': run.steps * 1e-3}})))
+
+
+# --- isolation ---------------------------------------------------------------------------------------------
+
+def test_two_experiments_at_once_do_not_interfere(tmp_path):
+    a, b = tmp_path / 'a', tmp_path / 'b'
+    pa = start_experiment(RUNNER, '--duration', '0.4', '--out', str(a))
+    pb = start_experiment(RUNNER, '--duration', '0.4', '--out', str(b), '--controller', 'position_symmetric')
+    try:
+        ra = pa.communicate(timeout=240)
+        rb = pb.communicate(timeout=240)
+    finally:
+        stop_runner(pa)
+        stop_runner(pb)
+    assert pa.returncode == 0 and pb.returncode == 0, (ra, rb)
+    ja, jb = (json.loads((d / 'run.json').read_text()) for d in (a, b))
+    assert ja['domain_id'] != jb['domain_id']
+    ran_at_once = ja['loop_wall_time_s'] > 0 and jb['loop_wall_time_s'] > 0
+    assert ran_at_once
+    for d in (a, b):
+        assert_equals_simulate(run_from_bag(d / 'bag'), simulate(load_config(d / 'params.yaml')))
+    # Different controllers, so a crossed message would have shown as a mismatch above.
+    assert not np.allclose(run_from_bag(a / 'bag').f_h, run_from_bag(b / 'bag').f_h)
