@@ -31,6 +31,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 
 from hadamard_contact_ros.bag.errors import BagError
+from hadamard_contact_ros.ros.sweep import sweep
 from hadamard_contact_ros.bag.ros_types import ensure_definition, message_class, qos_to_dict, request_qos
 from hadamard_contact_ros.bag.topic_filter import TopicFilter
 from hadamard_contact_ros.bag.writer import BagWriter, Connection
@@ -96,6 +97,8 @@ class BagRecorder(Node):
         self.exit_code = 0
         self.ready = False
         self.received = 0
+        self.swept = 0
+        """Messages taken by the sweep rather than an executor event (a measure of missed events)."""
         self.lost = 0
         self._last_rx = time.monotonic()
         self._started = time.monotonic()
@@ -107,6 +110,7 @@ class BagRecorder(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(p.discovery_period, self._discover, clock=steady)
         self.create_timer(p.flush_period, self._flush, clock=steady)
+        self.create_timer(0.05, self._sweep, clock=steady)
         self._discover()
 
     # -- discovery ---------------------------------------------------------------------------------------
@@ -184,6 +188,11 @@ class BagRecorder(Node):
         self.received += 1
         self._last_rx = time.monotonic()
 
+    def _sweep(self) -> None:
+        """Take what the executor was not told about (see :mod:`hadamard_contact_ros.ros.sweep`)."""
+        if not self.bag.closed:
+            self.swept += sweep(self)
+
     def _flush(self) -> None:
         if self.bag.closed:
             return
@@ -198,7 +207,8 @@ class BagRecorder(Node):
         self.exit_code, self.done = 1, True
 
     def drained(self) -> bool:
-        """For the runtime's draining shutdown: nothing arrived for a little while."""
+        """For the runtime's draining shutdown: nothing arrived for a little while, nothing left unread."""
+        self._sweep()
         return time.monotonic() - self._last_rx > 0.3
 
     def close(self) -> None:
@@ -207,6 +217,8 @@ class BagRecorder(Node):
         if self.lost:
             self.bag.custom_data['messages_lost'] = str(self.lost)
         self.bag.close()
+        if self.swept:
+            self.get_logger().info(f'{self.swept} messages were taken by the periodic sweep')
         print(f'recorded {self.bag.message_count} messages on {len(self._subs)} topics to {self.path} '
               f'(lost {self.lost})', flush=True)
 

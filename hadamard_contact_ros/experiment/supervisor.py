@@ -90,7 +90,7 @@ class Supervisor:
     def exited(self, names: Sequence[str] | None = None) -> list[Proc]:
         return [p for n, p in self.procs.items() if (names is None or n in names) and p.poll() is not None]
 
-    def stop(self, names: Sequence[str], grace: float = 5.0) -> dict[str, int]:
+    def stop(self, names: Sequence[str], grace: float = 10.0) -> dict[str, int]:
         """SIGINT the named processes, SIGKILL whatever is left after ``grace`` s; their exit codes."""
         procs = [self.procs[n] for n in names if n in self.procs]
         for p in procs:
@@ -108,7 +108,7 @@ class Supervisor:
                 _signal_group(p.pid, signal.SIGKILL)  # stray children of an exited node
         return {p.name: p.poll() for p in procs}
 
-    def stop_all(self, grace: float = 5.0) -> dict[str, int]:
+    def stop_all(self, grace: float = 10.0) -> dict[str, int]:
         return self.stop(list(self.procs), grace)
 
     def kill(self, name: str) -> None:
