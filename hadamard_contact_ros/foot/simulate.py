@@ -1,0 +1,110 @@
+"""Offline single-process run of a whole walk: both feet, each landing on its own terrain patch.
+
+Per control step ``k`` (``t_k = k Ts``), in exactly this order (the lockstep graph does the same):
+
+1. each plant measures its state ``k`` (joint states, gaps, corner forces);
+2. the walking pattern is evaluated at ``t_k``;
+3. each foot's controller computes its command for step ``k`` from those step-``k`` inputs;
+4. each plant integrates to ``k + 1`` with its command held.
+
+Both feet are simulated (left = foot 0 stands on the flat foothold 0 at ``t = 0`` carrying the body,
+right = foot 1 lifts off from foothold -1); landings ``j = 1..steps`` alternate right, left, ... and each
+lands on patch ``j`` of its lane. All state is explicit and the random terrain comes from a seeded
+``numpy.random.default_rng``, so a run is a pure function of its :class:`FootSimConfig`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hadamard_contact_ros.foot.controller import IcemController
+from hadamard_contact_ros.foot.dynamics import FootPlant
+from hadamard_contact_ros.foot.params import FootSimConfig
+from hadamard_contact_ros.foot.terrain import Terrain
+from hadamard_contact_ros.foot.walking import STANCE, WalkingPattern
+
+
+@dataclass
+class FootResult:
+    """Arrays per control step ``k = 0..K`` (axis 0) and foot (axis 1)."""
+
+    config: FootSimConfig
+    t: NDArray[np.float64]                 # (K+1,)
+    com_x: NDArray[np.float64]             # (K+1,) body CoM (LIPM)
+    zmp: NDArray[np.float64]               # (K+1,)
+    foot_x: NDArray[np.float64]            # (K+1, 2) planned horizontal foot position
+    plan_z: NDArray[np.float64]            # (K+1, 2) planned sole height
+    plan_load: NDArray[np.float64]         # (K+1, 2) planned leg load [N]
+    plan_stance: NDArray[np.bool_]         # (K+1, 2)
+    q: NDArray[np.float64]                 # (K+1, 2, 3) heave, roll, pitch
+    qd: NDArray[np.float64]                # (K+1, 2, 3)
+    gaps: NDArray[np.float64]              # (K+1, 2, 4) as measured
+    forces: NDArray[np.float64]            # (K+1, 2, 4) corner forces
+    ground: NDArray[np.float64]            # (K+1, 2, 4) true ground height under the corners (analysis only)
+    command: NDArray[np.float64]           # (K+1, 2, 3) heave force, roll torque, pitch torque
+    gap_modes: NDArray[np.float64]         # (K+1, 2, 4)
+    force_modes: NDArray[np.float64]       # (K+1, 2, 4)
+    control: NDArray[np.int8]              # (K+1, 2, 4) control per mode (controller.POSITION, ...)
+    situation: NDArray[np.int8]            # (K+1, 2)
+    load_ref: NDArray[np.float64]          # (K+1, 2)
+    landings: list[tuple[int, int, float]] = field(default_factory=list)   # (j, foot, planned touchdown)
+    patches: list = field(default_factory=list)
+
+    @property
+    def body_weight(self) -> float:
+        return self.config.walking.body_mass * self.config.walking.gravity
+
+
+def build(config: FootSimConfig) -> tuple[WalkingPattern, Terrain, list[FootPlant], IcemController]:
+    """The pieces of a run (the graph's nodes build the same from the same parameters)."""
+    pattern = WalkingPattern(config.walking)
+    pp, wp = config.plant, config.walking
+    terrain = Terrain.from_params(config.terrain, wp.steps, pp.half_length, pp.half_width, wp.step_length,
+                                  wp.foot_separation)
+    plants = [FootPlant(f, pp, config.ground, terrain, pattern) for f in (0, 1)]
+    return pattern, terrain, plants, IcemController(config.controller)
+
+
+def simulate(config: FootSimConfig | None = None) -> FootResult:
+    config = config or FootSimConfig()
+    pattern, terrain, plants, ctrl = build(config)
+    ts = config.plant.control_period
+    n = int(round(pattern.duration / ts))
+    shape = (n + 1, 2)
+    r = {name: np.zeros(shape + extra) for name, extra in (
+        ('foot_x', ()), ('plan_z', ()), ('plan_load', ()), ('q', (3,)), ('qd', (3,)), ('gaps', (4,)),
+        ('forces', (4,)), ('ground', (4,)), ('command', (3,)), ('gap_modes', (4,)), ('force_modes', (4,)),
+        ('load_ref', ()))}
+    plan_stance = np.zeros(shape, dtype=bool)
+    control = np.zeros(shape + (4,), dtype=np.int8)
+    situation = np.zeros(shape, dtype=np.int8)
+    com_x, zmp, t_arr = np.zeros(n + 1), np.zeros(n + 1), np.arange(n + 1) * ts
+
+    plan0 = pattern.at(0.0)
+    states = [plants[f].rest_state(plan0.feet[f].load) for f in (0, 1)]
+    cstates = [ctrl.initial_state(plants[f].measure(states[f]), plan0.feet[f]) for f in (0, 1)]
+    for k in range(n + 1):
+        t = k * ts
+        meas = [plants[f].measure(states[f]) for f in (0, 1)]
+        plan = pattern.at(t)
+        com_x[k], zmp[k] = plan.com_x, plan.zmp
+        for f in (0, 1):
+            fp = plan.feet[f]
+            cstates[f], cmd, diag = ctrl.step(cstates[f], meas[f], fp)
+            m = meas[f]
+            r['foot_x'][k, f], r['plan_z'][k, f], r['plan_load'][k, f] = fp.x, fp.z, fp.load
+            plan_stance[k, f] = fp.phase == STANCE
+            r['q'][k, f], r['qd'][k, f], r['gaps'][k, f], r['forces'][k, f] = m.q, m.qd, m.gaps, m.forces
+            r['ground'][k, f] = plants[f].ground_heights(t)
+            r['command'][k, f] = cmd
+            r['gap_modes'][k, f], r['force_modes'][k, f] = diag.gap_modes, diag.force_modes
+            control[k, f] = diag.control
+            situation[k, f] = diag.situation
+            r['load_ref'][k, f] = diag.load_ref
+            if k < n:
+                states[f] = plants[f].step(states[f], cmd)
+    return FootResult(config=config, t=t_arr, com_x=com_x, zmp=zmp, plan_stance=plan_stance, control=control,
+                      situation=situation, landings=pattern.landings(), patches=list(terrain.patches), **r)
