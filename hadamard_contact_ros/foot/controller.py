@@ -18,8 +18,10 @@ Situations (``state.situation``), and the control of each mode in them:
 * ``ALIGN`` (ICEM only, from ``align_time`` before the planned touchdown until contact is detected): the
   references move (over ``align_blend``) from the plan to the gap modes: roll and pitch drive the
   left-right and incline-decline gap modes to zero, aligning the sole with the unknown ground; heave
-  tracks an up-down gap reference ``max(z_plan, v_land (t_td - t))`` (descending at ``landing_speed``
-  through and after the planned touchdown, speed reference limited to ``max_descent_speed``).
+  tracks an up-down gap reference ``z_plan + v_land (t_td - t)``: the planned height above the ground
+  that the gap sensors see, closing at ``landing_speed`` at the planned touchdown and after it (speed
+  reference limited to ``max_descent_speed``), so the foot touches at about the planned time and speed
+  whatever the ground height.
 * ``STANCE``: ICEM: from detected contact the load ramps in over ``double_support``; heave is force
   control ``a = (C_f/J_n)(F_total - L - m g) - D_f v`` with ``-L`` fed forward, roll and pitch are moment
   control ``a = (C_m/J_n) F_mode - D_m v`` (modal moments to zero: centred pressure, four corners
@@ -184,17 +186,17 @@ class IcemController:
             if np.any(meas.gaps >= p.gap_sensor_range):   # a sensor without reading: keep the plan
                 w = 0.0
             ground = x - gm[:3]                   # ground's rigid modes under the sole (pose minus gap)
-            lin = p.landing_speed * (plan.t_touchdown - t)
-            if plan.phase != PLAN_STANCE and plan.z >= lin:
-                g_ref, g_rate = plan.z, plan.vz
-            else:
-                g_ref, g_rate = lin, -p.landing_speed
+            # up-down gap reference: the planned height above the planned ground plus a ramp that closes
+            # the gap at landing_speed at the planned touchdown and keeps closing it after
+            g_ref = plan.z + p.landing_speed * (plan.t_touchdown - t)
+            g_rate = plan.vz - p.landing_speed
             xg = ground + np.array([g_ref, 0.0, 0.0])
             vg = np.array([max(g_rate, -p.max_descent_speed), 0.0, 0.0])
+            ag = np.array([plan.az, 0.0, 0.0])
             xr = (1.0 - w) * xs + w * xg
             vr = (1.0 - w) * vs + w * vg
             vr[0] = max(vr[0], -p.max_descent_speed)
-            a = (1.0 - w) * as_ + p.kp * (xr - x) + p.kv * (vr - v)
+            a = (1.0 - w) * as_ + w * ag + p.kp * (xr - x) + p.kv * (vr - v)
             c = GAP if w > 0.0 else POSITION
             control = (c, c, c, MEASURED)
         elif p.icem:

@@ -127,11 +127,11 @@ class IcemControllerParams:
                                high=10.0)
     moment_damping: float = param(20.0, 'roll/pitch moment-control velocity damping', unit='1/s', low=0.0,
                                   high=1e4)
-    align_time: float = param(0.2, 'ICEM: gap-referenced alignment starts this long before touchdown',
+    align_time: float = param(0.25, 'ICEM: gap-referenced alignment starts this long before touchdown',
                               unit='s', low=0.0, high=2.0)
     align_blend: float = param(0.05, 'ICEM: blend time from the plan to the gap references', unit='s',
                                low=1e-3, high=1.0)
-    landing_speed: float = param(0.1, 'ICEM: gap closing speed at and after planned touchdown', unit='m/s',
+    landing_speed: float = param(0.02, 'ICEM: gap closing speed at and after planned touchdown', unit='m/s',
                                  low=0.001, high=2.0)
     max_descent_speed: float = param(0.3, 'ICEM: limit of the descent speed reference', unit='m/s',
                                      low=0.01, high=5.0)
@@ -164,6 +164,8 @@ class FootMetricsParams:
                                low=0.0, high=1e4)
     corner_contact_force: float = param(0.5, 'a corner is in contact while its force exceeds this',
                                         unit='N', low=0.0, high=1e4)
+    liftoff_time: float = param(0.005, 'a loss of corner contact counts as a lift-off if it lasts this long',
+                                unit='s', low=0.0, high=1.0)
     cop_min_load: float = param(0.25, 'CoP is evaluated while the total force exceeds this fraction of '
                                 'body weight', low=0.0, high=10.0)
     tip_excursion: float = param(0.98, 'CoP excursion counted as "at the edge"', low=0.5, high=1.0)
