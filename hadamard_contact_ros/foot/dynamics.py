@@ -113,25 +113,74 @@ class FootPlant:
         h0, hd = self._ground_segment(state.k)
         n = self.p.substeps
         dt = self.ts / n
-        jac, jac_t, inv_m = self.jac, self.jac_t, self.inv_mass
+        inv_m = self.inv_mass
         kg, bg = self.ground.stiffness, self.ground.damping
 
-        def acc(q: NDArray[np.float64], qd: NDArray[np.float64], tau: float) -> NDArray[np.float64]:
-            g = jac @ q - (h0 + tau * hd)
-            f = -kg * g - bg * (jac @ qd - hd)
-            f = np.where(g < 0.0, np.maximum(f, 0.0), 0.0)
-            return (u + jac_t @ f) * inv_m
+        a_free = u * inv_m
+        if self._airborne(state, a_free, h0, hd):
+            # no corner reaches the ground within the period: constant acceleration, integrated exactly
+            q = state.q + self.ts * state.qd + 0.5 * self.ts**2 * a_free
+            return FootState(state.k + 1, q, state.qd + self.ts * a_free)
 
-        q, qd = state.q.copy(), state.qd.copy()
+        # RK4 on plain floats: four corners, three modes (numpy's per-call overhead would dominate here)
+        cx = [float(c) for c in self.corner_xy[:, 0]]
+        cy = [float(c) for c in self.corner_xy[:, 1]]
+        h0l = [float(x) for x in h0]
+        hdl = [float(x) for x in hd]
+        u0, u1, u2 = (float(x) for x in u)
+        im0, im1, im2 = (float(x) for x in inv_m)
+
+        def acc(z, ph, th, vz, vph, vth, tau):
+            fz = fr = fp = 0.0
+            for i in range(4):
+                x, y = cx[i], cy[i]
+                g = z + y * ph - x * th - (h0l[i] + tau * hdl[i])
+                if g < 0.0:
+                    f = -kg * g - bg * (vz + y * vph - x * vth - hdl[i])
+                    if f > 0.0:
+                        fz += f
+                        fr += y * f
+                        fp -= x * f
+            return (u0 + fz) * im0, (u1 + fr) * im1, (u2 + fp) * im2
+
+        z, ph, th = (float(x) for x in state.q)
+        vz, vph, vth = (float(x) for x in state.qd)
+        half = 0.5 * dt
         for i in range(n):
             tau = i * dt
-            a1 = acc(q, qd, tau)
-            q2, v2 = q + 0.5 * dt * qd, qd + 0.5 * dt * a1
-            a2 = acc(q2, v2, tau + 0.5 * dt)
-            q3, v3 = q + 0.5 * dt * v2, qd + 0.5 * dt * a2
-            a3 = acc(q3, v3, tau + 0.5 * dt)
-            q4, v4 = q + dt * v3, qd + dt * a3
-            a4 = acc(q4, v4, tau + dt)
-            q = q + dt / 6.0 * (qd + 2.0 * v2 + 2.0 * v3 + v4)
-            qd = qd + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            a1 = acc(z, ph, th, vz, vph, vth, tau)
+            v2 = (vz + half * a1[0], vph + half * a1[1], vth + half * a1[2])
+            a2 = acc(z + half * vz, ph + half * vph, th + half * vth, *v2, tau + half)
+            v3 = (vz + half * a2[0], vph + half * a2[1], vth + half * a2[2])
+            a3 = acc(z + half * v2[0], ph + half * v2[1], th + half * v2[2], *v3, tau + half)
+            v4 = (vz + dt * a3[0], vph + dt * a3[1], vth + dt * a3[2])
+            a4 = acc(z + dt * v3[0], ph + dt * v3[1], th + dt * v3[2], *v4, tau + dt)
+            s6 = dt / 6.0
+            z += s6 * (vz + 2.0 * v2[0] + 2.0 * v3[0] + v4[0])
+            ph += s6 * (vph + 2.0 * v2[1] + 2.0 * v3[1] + v4[1])
+            th += s6 * (vth + 2.0 * v2[2] + 2.0 * v3[2] + v4[2])
+            vz += s6 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
+            vph += s6 * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1])
+            vth += s6 * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2])
+        q, qd = np.array([z, ph, th]), np.array([vz, vph, vth])
         return FootState(state.k + 1, q, qd)
+
+    def _airborne(self, state: FootState, a_free: NDArray[np.float64], h0: NDArray[np.float64],
+                  hd: NDArray[np.float64]) -> bool:
+        """True if every gap stays positive over the period under free flight (then no force acts).
+
+        The gap of corner ``i`` is the quadratic ``g0 + (v - hd) tau + a tau^2 / 2`` on ``[0, Ts]``; it is
+        checked at both ends and at its vertex, so the test is exact, not a heuristic."""
+        ts = self.ts
+        g0 = self.jac @ state.q - h0
+        if np.any(g0 <= 0.0):
+            return False
+        gv = self.jac @ state.qd - hd
+        ga = self.jac @ a_free
+        if np.any(g0 + gv * ts + 0.5 * ga * ts * ts <= 0.0):
+            return False
+        with np.errstate(divide='ignore', invalid='ignore'):
+            tv = np.where(ga > 0.0, -gv / ga, -1.0)
+        inside = (tv > 0.0) & (tv < ts)
+        return not np.any(inside & (g0 + gv * tv + 0.5 * ga * tv * tv <= 0.0))
+
