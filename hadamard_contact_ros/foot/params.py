@@ -127,7 +127,7 @@ class IcemControllerParams:
                                high=10.0)
     moment_damping: float = param(20.0, 'roll/pitch moment-control velocity damping', unit='1/s', low=0.0,
                                   high=1e4)
-    align_time: float = param(0.25, 'ICEM: gap-referenced alignment starts this long before touchdown',
+    align_time: float = param(0.2, 'ICEM: gap-referenced alignment starts this long before touchdown',
                               unit='s', low=0.0, high=2.0)
     align_blend: float = param(0.05, 'ICEM: blend time from the plan to the gap references', unit='s',
                                low=1e-3, high=1.0)
@@ -218,5 +218,9 @@ class FootSimConfig:
         for name, typ in (('plant', FootPlantParams), ('ground', GroundParams), ('terrain', TerrainParams),
                           ('walking', WalkingParams), ('controller', IcemControllerParams),
                           ('metrics', FootMetricsParams)):
-            parts[name] = from_mapping(typ, values, prefix=name + '.')
+            try:
+                parts[name] = from_mapping(typ, values, prefix=name + '.')
+            except ParameterError as e:
+                msg = str(e)
+                raise ParameterError(msg if msg.startswith(name + '.') else f'{name}.{msg}') from None
         return cls(**parts)
