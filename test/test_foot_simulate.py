@@ -8,7 +8,7 @@ import pytest
 from hadamard_contact_ros.foot.controller import FORCE, GAP, IcemController
 from hadamard_contact_ros.foot.metrics import jsonable, run_metrics
 from hadamard_contact_ros.foot.params import FootSimConfig
-from hadamard_contact_ros.foot.simulate import build, simulate
+from hadamard_contact_ros.foot.simulate import build, initial_states, simulate
 from hadamard_contact_ros.params import ParameterError
 
 STEPS = 2
@@ -40,6 +40,8 @@ def test_icem_beats_the_baseline(runs, terrain):
     # lower impact peak: ICEM lands at about the static load, the baseline well above it
     assert i['peak_force_bw'] < 1.15
     assert b['peak_force_bw'] > 1.5 * i['peak_force_bw']
+    if terrain == 'height_error':       # the baseline hits the early ground at swing speed
+        assert i['impact_force_bw'] < 0.5 and b['impact_force_bw'] > 2.0
     # no lift-offs, pressure centre well inside the sole, never at the edge
     assert i['liftoffs'] == 0 and i['tipped'] == 0
     assert i['cop_excursion'] < 0.2
@@ -99,9 +101,7 @@ def test_the_public_api_in_lockstep_order_reproduces_simulate():
     ref = simulate(cfg)
     pattern, _, plants, ctrl = build(cfg)
     assert isinstance(ctrl, IcemController)
-    plan = pattern.at(0.0)
-    states = [plants[f].rest_state(plan.feet[f].load) for f in (0, 1)]
-    cst = [ctrl.initial_state(plants[f].measure(states[f]), plan.feet[f]) for f in (0, 1)]
+    states, cst = initial_states(pattern, plants, ctrl)
     for k in range(len(ref.t)):
         meas = [p.measure(s) for p, s in zip(plants, states)]
         plan = pattern.at(k * cfg.plant.control_period)

@@ -4,7 +4,9 @@ Per landing ``j`` (foot ``f``, planned touchdown ``t_td``), with touchdown the f
 half of the swing onward whose total corner force exceeds ``touch_force``, and the stance window running
 from touchdown to the planned touchdown of the next landing (when this foot starts to unload):
 
-* ``peak_force_bw``: largest total vertical ground force in the window over body weight ``M g``;
+* ``peak_force_bw``: largest total vertical ground force in the window over body weight ``M g`` (it includes
+  the static load, about 1.05 with the foot's weight); ``impact_force_bw``: the same over the first
+  ``impact_window`` after touchdown only (the touchdown transient itself);
 * ``max_corner_force``: largest single corner force [N];
 * ``liftoffs``: corner contact -> no-contact transitions in the window (contact: force above
   ``corner_contact_force``) that last ``liftoff_time`` or more; shorter ones are ``contact_chatter``;
@@ -106,6 +108,7 @@ def landing_metrics(r: Any, params: FootMetricsParams | None = None) -> list[dic
             t_touch=float(r.t[k0]),
             touch_delay=float(r.t[k0] - t_td),
             peak_force_bw=float(np.max(tot) / bw),
+            impact_force_bw=float(np.max(tot[:max(1, int(round(mp.impact_window / ts)))]) / bw),
             max_corner_force=float(np.max(forces)),
             liftoffs=liftoffs,
             contact_chatter=chatter,
@@ -141,6 +144,7 @@ def run_metrics(r: Any, params: FootMetricsParams | None = None) -> dict[str, An
         'landings': len(lands),
         'missed_landings': len(lands) - len(touched),
         'peak_force_bw': worst('peak_force_bw'),
+        'impact_force_bw': worst('impact_force_bw'),
         'mean_peak_force_bw': float(np.mean([x['peak_force_bw'] for x in touched])) if touched else math.nan,
         'max_corner_force': worst('max_corner_force'),
         'liftoffs': int(sum(x['liftoffs'] for x in touched)),

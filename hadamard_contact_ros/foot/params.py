@@ -162,6 +162,8 @@ class FootMetricsParams:
 
     touch_force: float = param(5.0, 'touchdown: first sample with total corner force above this', unit='N',
                                low=0.0, high=1e4)
+    impact_window: float = param(0.05, 'impact force: peak over this long after touchdown', unit='s',
+                                 low=0.001, high=1.0)
     corner_contact_force: float = param(0.5, 'a corner is in contact while its force exceeds this',
                                         unit='N', low=0.0, high=1e4)
     liftoff_time: float = param(0.005, 'a loss of corner contact counts as a lift-off if it lasts this long',

@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from hadamard_contact_ros.foot.controller import IcemController
-from hadamard_contact_ros.foot.dynamics import FootPlant
+from hadamard_contact_ros.foot.controller import ControllerState, IcemController
+from hadamard_contact_ros.foot.dynamics import FootPlant, FootState
 from hadamard_contact_ros.foot.params import FootSimConfig
 from hadamard_contact_ros.foot.terrain import Terrain
 from hadamard_contact_ros.foot.walking import STANCE, WalkingPattern
@@ -68,7 +68,19 @@ def build(config: FootSimConfig) -> tuple[WalkingPattern, Terrain, list[FootPlan
     return pattern, terrain, plants, IcemController(config.controller)
 
 
+def initial_states(pattern: WalkingPattern, plants: list[FootPlant], ctrl: IcemController
+                   ) -> tuple[list[FootState], list[ControllerState]]:
+    """Both feet at rest at ``t = 0`` (the stance foot carrying the body), controllers started from the
+    first measurement and plan. A plant node calls ``rest_state``; a controller node ``initial_state``
+    on the step-0 measurement it receives."""
+    plan0 = pattern.at(0.0)
+    states = [plants[f].rest_state(plan0.feet[f].load) for f in (0, 1)]
+    cstates = [ctrl.initial_state(plants[f].measure(states[f]), plan0.feet[f]) for f in (0, 1)]
+    return states, cstates
+
+
 def simulate(config: FootSimConfig | None = None) -> FootResult:
+    """One whole walk; see the module docstring for the order of a step."""
     config = config or FootSimConfig()
     pattern, terrain, plants, ctrl = build(config)
     ts = config.plant.control_period
@@ -83,9 +95,7 @@ def simulate(config: FootSimConfig | None = None) -> FootResult:
     situation = np.zeros(shape, dtype=np.int8)
     com_x, zmp, t_arr = np.zeros(n + 1), np.zeros(n + 1), np.arange(n + 1) * ts
 
-    plan0 = pattern.at(0.0)
-    states = [plants[f].rest_state(plan0.feet[f].load) for f in (0, 1)]
-    cstates = [ctrl.initial_state(plants[f].measure(states[f]), plan0.feet[f]) for f in (0, 1)]
+    states, cstates = initial_states(pattern, plants, ctrl)
     for k in range(n + 1):
         t = k * ts
         meas = [plants[f].measure(states[f]) for f in (0, 1)]
