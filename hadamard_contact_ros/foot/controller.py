@@ -191,7 +191,7 @@ class IcemController:
             g_ref = plan.z + p.landing_speed * (plan.t_touchdown - t)
             g_rate = plan.vz - p.landing_speed
             xg = ground + np.array([g_ref, 0.0, 0.0])
-            vg = np.array([max(g_rate, -p.max_descent_speed), 0.0, 0.0])
+            vg = np.array([g_rate, 0.0, 0.0])
             ag = np.array([plan.az, 0.0, 0.0])
             xr = (1.0 - w) * xs + w * xg
             vr = (1.0 - w) * vs + w * vg

@@ -67,7 +67,6 @@ class FootPlant:
         self.ts = params.control_period
         self.corner_xy = corners(params.half_length, params.half_width)
         self.jac = pose_jacobian(params.half_length, params.half_width)
-        self.jac_t = self.jac.T.copy()
         self.inv_mass = 1.0 / np.array([params.foot_mass, params.roll_inertia, params.pitch_inertia])
         self.gravity_force = np.array([-params.foot_mass * params.gravity, 0.0, 0.0])
         self.limits = np.array([params.heave_force_limit, params.roll_torque_limit, params.pitch_torque_limit])

@@ -25,7 +25,8 @@ FOOT_COLORS = ('tab:blue', 'tab:orange')
 
 
 def _label(r: Any) -> str:
-    return f"{'ICEM' if r.config.controller.icem else 'baseline (position control)'}, terrain {r.config.terrain.terrain}"
+    who = 'ICEM' if r.config.controller.icem else 'baseline (position control)'
+    return f'{who}, terrain {r.config.terrain.terrain}'
 
 
 def _touchdowns(ax, r: Any) -> None:
