@@ -75,3 +75,19 @@ def test_gap_sensors_read_the_ground_under_the_corners_with_a_range():
     np.testing.assert_allclose(m.gaps, 0.01 - p.ground_heights(k * p.ts))
     high = p.measure(dataclasses.replace(s, q=np.array([1.0, 0.0, 0.0])))
     np.testing.assert_array_equal(high.gaps, p.p.gap_sensor_range)
+
+
+def test_sensor_noise_is_seeded_per_step_and_foot():
+    pat = WalkingPattern(WalkingParams())
+    ter = Terrain.from_params(TerrainParams(terrain='flat'), 4, 0.1, 0.05, 0.2, 0.2)
+    pp = FootPlantParams(gap_noise=1e-4, force_noise=1.0, noise_seed=3)
+    p0, p1 = FootPlant(0, pp, GroundParams(), ter, pat), FootPlant(1, pp, GroundParams(), ter, pat)
+    s = p0.rest_state(100.0)
+    a, b = p0.measure(s), p0.measure(s)
+    np.testing.assert_array_equal(a.gaps, b.gaps)
+    np.testing.assert_array_equal(a.forces, b.forces)
+    assert not np.array_equal(a.gaps, p0.measure(dataclasses.replace(s, k=1)).gaps)
+    assert not np.array_equal(a.gaps, p1.measure(s).gaps)
+    gaps, forces = p0.truth(s)
+    assert 0.0 < np.max(np.abs(a.gaps - gaps)) < 1e-3
+    assert np.all(a.forces >= 0.0) and 0.0 < np.max(np.abs(a.forces - forces)) < 10.0

@@ -120,3 +120,14 @@ def test_config_rejects_mismatched_periods_and_typos():
         FootSimConfig.from_mapping({'controller.kpp': 1.0})
     with pytest.raises(ParameterError):
         FootSimConfig.from_mapping({'walking.single_support': 0.6005})
+
+
+def test_icem_still_wins_with_noisy_sensors():
+    """0.2 mm gap noise and 2 N per corner force noise (contact threshold raised above the noise)."""
+    noisy = {'plant.gap_noise': 2e-4, 'plant.force_noise': 2.0, 'controller.contact_force': 25.0,
+             'walking.steps': 1}
+    _, mi = _run('slope_lateral', True, **noisy)
+    _, mb = _run('slope_lateral', False, **noisy)
+    i, b = mi['summary'], mb['summary']
+    assert i['liftoffs'] == 0 and i['tipped'] == 0 and i['cop_excursion'] < 0.2
+    assert b['tipped'] == 1 and b['peak_force_bw'] > 1.5 * i['peak_force_bw']

@@ -51,7 +51,7 @@ class FootMeasurement:
     q: NDArray[np.float64]        # heave [m], roll [rad], pitch [rad]
     qd: NDArray[np.float64]       # their rates
     gaps: NDArray[np.float64]     # corner gap sensors g_i = z_i - h_i, clipped to the sensor range [m]
-    forces: NDArray[np.float64]   # corner forces f_i >= 0 [N]
+    forces: NDArray[np.float64]   # corner force sensors f_i >= 0 [N] (the ground's force plus noise)
 
 
 class FootPlant:
@@ -95,10 +95,19 @@ class FootPlant:
         gd = self.jac @ qd - hd
         return corner_forces(g, gd, self.ground.stiffness, self.ground.damping)
 
-    def measure(self, state: FootState) -> FootMeasurement:
+    def truth(self, state: FootState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Noise-free corner gaps and ground forces at step ``state.k`` (for analysis, not the controller)."""
         h, hd = self._ground_segment(state.k)
-        gaps = self.jac @ state.q - h
-        f = self.contact_forces(state.q, state.qd, h, hd)
+        return self.jac @ state.q - h, self.contact_forces(state.q, state.qd, h, hd)
+
+    def measure(self, state: FootState) -> FootMeasurement:
+        """The sensors: joint states, gap sensors (range, noise) and corner force sensors (noise)."""
+        gaps, f = self.truth(state)
+        if self.p.gap_noise > 0.0 or self.p.force_noise > 0.0:
+            # drawn from (seed, foot, k): no generator state to carry, the same in any process
+            rng = np.random.default_rng([self.p.noise_seed, self.foot, state.k])
+            gaps = gaps + self.p.gap_noise * rng.standard_normal(4)
+            f = np.maximum(f + self.p.force_noise * rng.standard_normal(4), 0.0)
         return FootMeasurement(state.k, state.k * self.ts, state.q.copy(), state.qd.copy(),
                                np.minimum(gaps, self.p.gap_sensor_range), f)
 

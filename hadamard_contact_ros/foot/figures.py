@@ -48,7 +48,7 @@ def plot_walk(r: Any, path: str | Path) -> Path:
                    label=f'{FOOT_NAMES[f]} planned (above planned ground)')
         ax[1].plot(r.t, 1e3 * r.ground[:, f].mean(axis=1), color=FOOT_COLORS[f], ls=':', lw=1.2,
                    label=f'{FOOT_NAMES[f]} ground under sole (mean)')
-        ax[2].plot(r.t, r.force_modes[:, f, 0] / bw, color=FOOT_COLORS[f], label=f'{FOOT_NAMES[f]} ground force')
+        ax[2].plot(r.t, r.forces[:, f].sum(axis=1) / bw, color=FOOT_COLORS[f], label=f'{FOOT_NAMES[f]} ground force')
         ax[2].plot(r.t, (r.plan_load[:, f] + fw) / bw, color=FOOT_COLORS[f], ls='--', lw=0.8,
                    label=f'{FOOT_NAMES[f]} planned load + foot weight')
     ax[0].set_ylabel('x [m]')
@@ -64,7 +64,8 @@ def plot_walk(r: Any, path: str | Path) -> Path:
 
 
 def plot_modes(r: Any, path: str | Path) -> Path:
-    """Figs. 7/8: gap modes (left column, mm) and force modes (right column, N) of both feet."""
+    """Figs. 7/8: gap modes (left column, mm) and force modes (right column, N) of both feet, as the
+    controller sees them (from the sensor readings; the same as the truth unless sensor noise is set)."""
     gap_titles = ('up & down  g_ud', 'left & right slope  g_lr', 'incline & decline  g_id', 'non-flatness  g_nf')
     force_titles = ('total  F_ud', 'roll  F_lr = M_roll / b', 'pitch  F_id = -M_pitch / a', 'twist  F_nf')
     fig, ax = plt.subplots(4, 2, figsize=(12, 9), sharex=True)
@@ -102,14 +103,14 @@ def plot_landing_compare(base: Any, icem: Any, path: str | Path, landing: int = 
     fig, ax = plt.subplots(5, 1, figsize=(9, 11), sharex=True)
     for r, name, c in ((base, 'baseline', 'tab:red'), (icem, 'ICEM', 'tab:green')):
         t = r.t[sl] - t_td
-        fm = r.force_modes[sl, foot]
+        fm = r.true_force_modes[sl, foot]
         ax[0].plot(t, fm[:, 0] / bw, color=c, label=name)
         ax[1].plot(t, fm[:, 1], color=c, label=f'{name} roll F_lr')
         ax[1].plot(t, fm[:, 2], color=c, ls='--', label=f'{name} pitch F_id')
         exc = cop_excursion(r.forces[sl, foot])
         exc[fm[:, 0] < 0.05 * bw] = np.nan
         ax[2].plot(t, exc, color=c, label=name)
-        gm = r.gap_modes[sl, foot]
+        gm = r.true_gap_modes[sl, foot]
         ax[3].plot(t, 1e3 * gm[:, 1] / b, color=c, label=f'{name} roll')
         ax[3].plot(t, 1e3 * gm[:, 2] / a, color=c, ls='--', label=f'{name} pitch')
         ax[4].plot(t, r.forces[sl, foot], color=c, lw=0.8)

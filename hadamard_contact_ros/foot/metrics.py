@@ -1,6 +1,6 @@
 """Landing and run metrics of a walk (issue 4), from a :class:`~hadamard_contact_ros.foot.simulate.FootResult`.
 
-Per landing ``j`` (foot ``f``, planned touchdown ``t_td``), with touchdown the first sample in the second
+All metrics use the true gaps and ground forces of the plant (not the sensor readings). Per landing ``j`` (foot ``f``, planned touchdown ``t_td``), with touchdown the first sample in the second
 half of the swing onward whose total corner force exceeds ``touch_force``, and the stance window running
 from touchdown to the planned touchdown of the next landing (when this foot starts to unload):
 
@@ -76,11 +76,12 @@ def landing_metrics(r: Any, params: FootMetricsParams | None = None) -> list[dic
     a, b = cfg.plant.half_length, cfg.plant.half_width
     foot_weight = cfg.plant.foot_mass * cfg.plant.gravity
     n_ds = int(round(cfg.walking.double_support / ts))
+    fm_all, gm_all = r.true_force_modes, r.true_gap_modes     # metrics judge the truth, not the sensors
     out = []
     for j, f, t_td in r.landings:
         k_search = int(round((pattern.t_liftoff(j - 2) + 0.5 * cfg.walking.single_support) / ts))
         k_end = min(int(round(pattern.t_touchdown(j + 1) / ts)), len(r.t) - 1)
-        total = r.force_modes[:, f, 0]
+        total = fm_all[:, f, 0]
         hits = np.nonzero(total[k_search:k_end] > mp.touch_force)[0]
         rec: dict[str, Any] = {'landing': j, 'foot': f, 'patch': r.patches[j].kind if j < len(r.patches)
                                else 'flat', 't_planned': t_td}
@@ -98,7 +99,7 @@ def landing_metrics(r: Any, params: FootMetricsParams | None = None) -> list[dic
         exc = cop_excursion(forces[loaded]) if np.any(loaded) else np.array([math.nan])
         at_edge = float(np.sum(exc >= mp.tip_excursion) * ts)
         k_al = min(k0 + int(round(mp.align_delay / ts)), len(r.t) - 1)
-        gm = r.gap_modes[k_al, f]
+        gm = gm_all[k_al, f]
         n_final = max(1, int(round(0.05 / ts)))
         band = mp.settle_band * bw
         ss = slice(min(k0 + n_ds, k_end - 1), k_end)
@@ -116,11 +117,11 @@ def landing_metrics(r: Any, params: FootMetricsParams | None = None) -> list[dic
             edge_time=at_edge,
             tipped=bool(at_edge >= mp.tip_time),
             alignment_error=float(math.hypot(gm[1] / b, gm[2] / a)),
-            settling_roll=_settling_time(r.force_modes[sl, f, 1], band, ts, n_final),
-            settling_pitch=_settling_time(r.force_modes[sl, f, 2], band, ts, n_final),
+            settling_roll=_settling_time(fm_all[sl, f, 1], band, ts, n_final),
+            settling_pitch=_settling_time(fm_all[sl, f, 2], band, ts, n_final),
             support_error=float(np.sqrt(np.mean(support**2))),
-            twist_gap=float(np.mean(r.gap_modes[ss, f, 3])),
-            twist_force=float(np.mean(r.force_modes[ss, f, 3])),
+            twist_gap=float(np.mean(gm_all[ss, f, 3])),
+            twist_force=float(np.mean(fm_all[ss, f, 3])),
             diverged=_diverged(r, mp, sl),
         )
         out.append(rec)

@@ -47,6 +47,12 @@ class FootPlantParams:
     substeps: int = param(10, 'RK4 substeps per control period (10 -> 0.1 ms)', low=1, high=1000)
     gap_sensor_range: float = param(0.15, 'gap sensors read at most this distance', unit='m',
                                     low=0.001, high=10.0)
+    gap_noise: float = param(0.0, 'gap sensor noise (standard deviation, white)', unit='m', low=0.0,
+                             high=0.01)
+    force_noise: float = param(0.0, 'corner force sensor noise (standard deviation, white; readings stay '
+                               '>= 0)', unit='N', low=0.0, high=100.0)
+    noise_seed: int = param(0, 'seed of the sensor noise (drawn per step and foot: stateless, repeatable)',
+                            low=0, high=2**31 - 1)
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from hadamard_contact_ros.foot.controller import ControllerState, IcemController
 from hadamard_contact_ros.foot.dynamics import FootPlant, FootState
+from hadamard_contact_ros.foot.geometry import force_modes, gap_modes
 from hadamard_contact_ros.foot.params import FootSimConfig
 from hadamard_contact_ros.foot.terrain import Terrain
 from hadamard_contact_ros.foot.walking import STANCE, WalkingPattern
@@ -41,17 +42,29 @@ class FootResult:
     plan_stance: NDArray[np.bool_]         # (K+1, 2)
     q: NDArray[np.float64]                 # (K+1, 2, 3) heave, roll, pitch
     qd: NDArray[np.float64]                # (K+1, 2, 3)
-    gaps: NDArray[np.float64]              # (K+1, 2, 4) as measured
-    forces: NDArray[np.float64]            # (K+1, 2, 4) corner forces
+    gaps: NDArray[np.float64]              # (K+1, 2, 4) true corner gaps (analysis)
+    forces: NDArray[np.float64]            # (K+1, 2, 4) true corner ground forces (analysis)
+    gaps_measured: NDArray[np.float64]     # (K+1, 2, 4) what the gap sensors read (range, noise)
+    forces_measured: NDArray[np.float64]   # (K+1, 2, 4) what the force sensors read (noise)
     ground: NDArray[np.float64]            # (K+1, 2, 4) true ground height under the corners (analysis only)
     command: NDArray[np.float64]           # (K+1, 2, 3) heave force, roll torque, pitch torque
-    gap_modes: NDArray[np.float64]         # (K+1, 2, 4)
-    force_modes: NDArray[np.float64]       # (K+1, 2, 4)
+    gap_modes: NDArray[np.float64]         # (K+1, 2, 4) controller's view (from the measured gaps)
+    force_modes: NDArray[np.float64]       # (K+1, 2, 4) controller's view (from the measured forces)
     control: NDArray[np.int8]              # (K+1, 2, 4) control per mode (controller.POSITION, ...)
     situation: NDArray[np.int8]            # (K+1, 2)
     load_ref: NDArray[np.float64]          # (K+1, 2)
     landings: list[tuple[int, int, float]] = field(default_factory=list)   # (j, foot, planned touchdown)
     patches: list = field(default_factory=list)
+
+    @property
+    def true_gap_modes(self) -> NDArray[np.float64]:
+        """Gap modes of the true gaps (no sensor range or noise), (K+1, 2, 4)."""
+        return gap_modes(self.gaps)
+
+    @property
+    def true_force_modes(self) -> NDArray[np.float64]:
+        """Force modes of the true ground forces, (K+1, 2, 4)."""
+        return force_modes(self.forces)
 
     @property
     def body_weight(self) -> float:
@@ -88,8 +101,8 @@ def simulate(config: FootSimConfig | None = None) -> FootResult:
     shape = (n + 1, 2)
     r = {name: np.zeros(shape + extra) for name, extra in (
         ('foot_x', ()), ('plan_z', ()), ('plan_load', ()), ('q', (3,)), ('qd', (3,)), ('gaps', (4,)),
-        ('forces', (4,)), ('ground', (4,)), ('command', (3,)), ('gap_modes', (4,)), ('force_modes', (4,)),
-        ('load_ref', ()))}
+        ('forces', (4,)), ('gaps_measured', (4,)), ('forces_measured', (4,)), ('ground', (4,)),
+        ('command', (3,)), ('gap_modes', (4,)), ('force_modes', (4,)), ('load_ref', ()))}
     plan_stance = np.zeros(shape, dtype=bool)
     control = np.zeros(shape + (4,), dtype=np.int8)
     situation = np.zeros(shape, dtype=np.int8)
@@ -107,7 +120,9 @@ def simulate(config: FootSimConfig | None = None) -> FootResult:
             m = meas[f]
             r['foot_x'][k, f], r['plan_z'][k, f], r['plan_load'][k, f] = fp.x, fp.z, fp.load
             plan_stance[k, f] = fp.phase == STANCE
-            r['q'][k, f], r['qd'][k, f], r['gaps'][k, f], r['forces'][k, f] = m.q, m.qd, m.gaps, m.forces
+            r['q'][k, f], r['qd'][k, f] = m.q, m.qd
+            r['gaps_measured'][k, f], r['forces_measured'][k, f] = m.gaps, m.forces
+            r['gaps'][k, f], r['forces'][k, f] = plants[f].truth(states[f])
             r['ground'][k, f] = plants[f].ground_heights(t)
             r['command'][k, f] = cmd
             r['gap_modes'][k, f], r['force_modes'][k, f] = diag.gap_modes, diag.force_modes
