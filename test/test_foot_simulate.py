@@ -131,3 +131,15 @@ def test_icem_still_wins_with_noisy_sensors():
     i, b = mi['summary'], mb['summary']
     assert i['liftoffs'] == 0 and i['tipped'] == 0 and i['cop_excursion'] < 0.2
     assert b['tipped'] == 1 and b['peak_force_bw'] > 1.5 * i['peak_force_bw']
+
+
+def test_a_result_rebuilt_from_recorded_arrays_gives_the_same_metrics(runs):
+    """The analysis of a bag of the graph: only states, gaps, forces and commands are recorded."""
+    from hadamard_contact_ros.foot.simulate import result_from_measurements
+    r, m = runs['slope_longitudinal', True]
+    rebuilt = result_from_measurements(r.config, r.q, r.qd, r.gaps, r.forces, r.command, r.control,
+                                       r.situation, r.load_ref)
+    for name in ('com_x', 'zmp', 'foot_x', 'plan_z', 'plan_load', 'plan_stance', 'ground', 'gap_modes',
+                 'force_modes'):
+        np.testing.assert_allclose(getattr(rebuilt, name), getattr(r, name), atol=1e-12, err_msg=name)
+    assert run_metrics(rebuilt) == m

@@ -133,3 +133,42 @@ def simulate(config: FootSimConfig | None = None) -> FootResult:
                 states[f] = plants[f].step(states[f], cmd)
     return FootResult(config=config, t=t_arr, com_x=com_x, zmp=zmp, plan_stance=plan_stance, control=control,
                       situation=situation, landings=pattern.landings(), patches=list(terrain.patches), **r)
+
+
+def result_from_measurements(config: FootSimConfig, q: NDArray[np.float64], qd: NDArray[np.float64],
+                             gaps: NDArray[np.float64], forces: NDArray[np.float64],
+                             command: NDArray[np.float64], control: NDArray[np.int8] | None = None,
+                             situation: NDArray[np.int8] | None = None,
+                             load_ref: NDArray[np.float64] | None = None) -> FootResult:
+    """A :class:`FootResult` from per-step arrays recorded elsewhere (e.g. read from a bag of the graph),
+    shapes ``(K+1, 2, n)`` indexed by step: the plan and the true ground are recomputed from ``config``
+    (they are pure functions of it), and the modes from the given gaps and forces. Without sensor noise
+    the recorded gaps and forces are the truth, so :func:`~hadamard_contact_ros.foot.metrics.run_metrics`
+    gives the metrics of the run; with noise they are the readings and the metrics judge those."""
+    pattern, terrain, plants, _ = build(config)
+    n = q.shape[0]
+    ts = config.plant.control_period
+    t = np.arange(n) * ts
+    com_x, zmp = np.zeros(n), np.zeros(n)
+    foot_x, plan_z, plan_load = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
+    plan_stance = np.zeros((n, 2), dtype=bool)
+    ground = np.zeros((n, 2, 4))
+    for k in range(n):
+        plan = pattern.at(k * ts)
+        com_x[k], zmp[k] = plan.com_x, plan.zmp
+        for f in (0, 1):
+            fp = plan.feet[f]
+            foot_x[k, f], plan_z[k, f], plan_load[k, f] = fp.x, fp.z, fp.load
+            plan_stance[k, f] = fp.phase == STANCE
+            ground[k, f] = plants[f].ground_heights(k * ts)
+    g = np.asarray(gaps, dtype=float)
+    fo = np.asarray(forces, dtype=float)
+    return FootResult(
+        config=config, t=t, com_x=com_x, zmp=zmp, foot_x=foot_x, plan_z=plan_z, plan_load=plan_load,
+        plan_stance=plan_stance, q=np.asarray(q, dtype=float), qd=np.asarray(qd, dtype=float), gaps=g,
+        forces=fo, gaps_measured=g, forces_measured=fo, ground=ground, command=np.asarray(command, dtype=float),
+        gap_modes=gap_modes(g), force_modes=force_modes(fo),
+        control=np.zeros((n, 2, 4), dtype=np.int8) if control is None else np.asarray(control, dtype=np.int8),
+        situation=np.zeros((n, 2), dtype=np.int8) if situation is None else np.asarray(situation, dtype=np.int8),
+        load_ref=np.zeros((n, 2)) if load_ref is None else np.asarray(load_ref, dtype=float),
+        landings=pattern.landings(), patches=list(terrain.patches))
