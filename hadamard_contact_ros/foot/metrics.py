@@ -1,8 +1,9 @@
 """Landing and run metrics of a walk (issue 4), from a :class:`~hadamard_contact_ros.foot.simulate.FootResult`.
 
 All metrics use the true gaps and ground forces of the plant (not the sensor readings). Per landing ``j``
-(foot ``f``, planned touchdown ``t_td``), with touchdown the first sample in the second half of the swing onward whose total corner force exceeds ``touch_force``, and the stance window running
-from touchdown to the planned touchdown of the next landing (when this foot starts to unload):
+(foot ``f``, planned touchdown ``t_td``), with touchdown the first sample from the second half of the swing on
+whose total corner force exceeds ``touch_force``, and the stance window running from touchdown to the planned
+touchdown of the next landing (when this foot starts to unload):
 
 * ``peak_force_bw``: largest total vertical ground force in the window over body weight ``M g`` (it includes
   the static load, about 1.05 with the foot's weight); ``impact_force_bw``: the same over the first
