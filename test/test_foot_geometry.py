@@ -2,13 +2,15 @@
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hadamard_contact_ros.core.hadamard import forces_from_modes, from_modes
 from hadamard_contact_ros.foot.geometry import (
     H4, command_to_modal, cop, cop_excursion, corner_heights, corner_heights_exact, corners, force_modes,
     gap_modes, generalized_forces, modal_masses, modal_scale, modal_to_command, twist)
+
+SETTINGS = settings(deadline=None)   # no timing assertions: a loaded machine must not fail a property
 
 finite = st.floats(-1.0, 1.0, allow_nan=False)
 angle = st.floats(-0.5, 0.5, allow_nan=False)
@@ -21,6 +23,7 @@ def test_corner_order_and_rows():
     assert H4.tolist() == [[1, 1, 1, 1], [1, -1, 1, -1], [1, 1, -1, -1], [1, -1, -1, 1]]
 
 
+@SETTINGS
 @given(z=finite, phi=angle, theta=angle, a=half, b=half)
 def test_rigid_pose_has_no_twist(z, phi, theta, a, b):
     q = np.array([z, phi, theta])
@@ -28,6 +31,7 @@ def test_rigid_pose_has_no_twist(z, phi, theta, a, b):
     assert abs(twist(corner_heights_exact(q, a, b))) < 1e-12
 
 
+@SETTINGS
 @given(z=finite, phi=angle, theta=angle, a=half, b=half)
 def test_height_modes_of_a_pose_are_the_scaled_pose(z, phi, theta, a, b):
     q = np.array([z, phi, theta])
@@ -36,6 +40,7 @@ def test_height_modes_of_a_pose_are_the_scaled_pose(z, phi, theta, a, b):
     np.testing.assert_allclose(m[:3], modal_scale(a, b) * q, atol=1e-12)
 
 
+@SETTINGS
 @given(z=finite, phi=angle, theta=angle, h=st.lists(st.floats(-0.05, 0.05), min_size=4, max_size=4))
 def test_non_flatness_gap_mode_is_minus_the_ground_twist(z, phi, theta, h):
     a, b = 0.1, 0.05
@@ -44,6 +49,7 @@ def test_non_flatness_gap_mode_is_minus_the_ground_twist(z, phi, theta, h):
     assert gap_modes(g)[3] == pytest.approx(-twist(h), abs=1e-12)
 
 
+@SETTINGS
 @given(v=st.lists(finite, min_size=4, max_size=4), f=st.lists(finite, min_size=4, max_size=4))
 def test_h4_modes_round_trip_and_preserve_power(v, f):
     v, f = np.array(v), np.array(f)
@@ -52,6 +58,7 @@ def test_h4_modes_round_trip_and_preserve_power(v, f):
     assert force_modes(f) @ gap_modes(v) == pytest.approx(f @ v, abs=1e-12)
 
 
+@SETTINGS
 @given(f=st.lists(st.floats(0.0, 100.0), min_size=4, max_size=4))
 def test_generalized_forces_are_the_scaled_force_modes(f):
     a, b = 0.1, 0.05

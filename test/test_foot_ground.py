@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hadamard_contact_ros.foot.geometry import corners, gap_modes, twist
@@ -10,10 +10,13 @@ from hadamard_contact_ros.foot.ground import corner_forces
 from hadamard_contact_ros.foot.params import TerrainParams
 from hadamard_contact_ros.foot.terrain import Terrain, make_patches
 
+SETTINGS = settings(deadline=None)   # no timing assertions: a loaded machine must not fail a property
+
 gaps = st.lists(st.floats(-0.05, 0.05), min_size=4, max_size=4)
 rates = st.lists(st.floats(-5.0, 5.0), min_size=4, max_size=4)
 
 
+@SETTINGS
 @given(g=gaps, gd=rates, k=st.floats(1.0, 1e7), b=st.floats(0.0, 1e5))
 def test_ground_never_pulls(g, gd, k, b):
     f = corner_forces(np.array(g), np.array(gd), k, b)
@@ -21,6 +24,7 @@ def test_ground_never_pulls(g, gd, k, b):
     assert np.all(f[np.array(g) >= 0.0] == 0.0)
 
 
+@SETTINGS
 @given(g=st.floats(-0.05, -1e-6), k=st.floats(1.0, 1e7), b=st.floats(1.0, 1e5))
 def test_ground_pushes_as_a_spring_when_still_and_not_when_separating_fast(g, k, b):
     assert corner_forces(np.array([g]), np.array([0.0]), k, b)[0] == pytest.approx(-k * g)

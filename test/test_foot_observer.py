@@ -38,7 +38,7 @@ def test_foot_in_the_air_holds_its_pose_against_gravity_and_a_wrong_mass():
     pp = FootPlantParams(foot_mass=2.0)
     terrain = Terrain.from_params(TerrainParams(terrain='flat'), 2, 0.1, 0.05, 0.2, 0.2)
     plant = FootPlant(1, pp, GroundParams(), terrain, pat)
-    ctrl = IcemController(IcemControllerParams(icem=False))
+    ctrl = IcemController(IcemControllerParams(icem=False), wp)
     from hadamard_contact_ros.foot.dynamics import FootState
     from hadamard_contact_ros.foot.walking import FootPlan
     hold = FootPlan(0.0, -0.1, 0.05, 0.0, 0.0, 0, 0.0, 1, 10.0, 11.0)   # swing, hover 50 mm up

@@ -4,13 +4,15 @@ import dataclasses
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hadamard_contact_ros.foot.dynamics import FootPlant, FootState
 from hadamard_contact_ros.foot.params import FootPlantParams, GroundParams, TerrainParams, WalkingParams
 from hadamard_contact_ros.foot.terrain import Terrain
 from hadamard_contact_ros.foot.walking import WalkingPattern
+
+SETTINGS = settings(deadline=None)   # no timing assertions: a loaded machine must not fail a property
 
 
 def _plant(substeps: int = 10, terrain: str = 'flat', foot: int = 0) -> FootPlant:
@@ -46,6 +48,7 @@ def test_impact_matches_a_fine_integration():
     assert coarse.measure(a).forces.sum() > 0.0
 
 
+@SETTINGS
 @given(h=st.floats(1e-5, 0.01), v=st.floats(-2.0, 0.5), w=st.floats(-3.0, 3.0))
 def test_free_flight_shortcut_agrees_with_rk4(h, v, w):
     """Whether or not a corner reaches the ground inside the period, ``step`` equals plain RK4."""

@@ -23,7 +23,8 @@ Situations (``state.situation``), and the control of each mode in them:
   reference limited to ``max_descent_speed``), so the foot touches at about the planned time and speed
   whatever the ground height.
 * ``STANCE``: ICEM: from detected contact the load ramps in over ``double_support``; heave is force
-  control ``a = (C_f/J_n)(F_total - L - m g) - D_f v`` with ``-L`` fed forward, roll and pitch are moment
+  control ``a = (C_f/J_n)(F_total - L - m g) - D_f v`` with ``-L`` fed forward (L ramps from 0 to the body
+  weight over the walk's double-support time), roll and pitch are moment
   control ``a = (C_m/J_n) F_mode - D_m v`` (modal moments to zero: centred pressure, four corners
   loaded). Baseline: position control of the planned pose, the planned heave sunk by the expected ground
   compression ``(L + m g)/(4 K_nominal)``, with the planned load ``-L`` fed forward.
@@ -44,7 +45,7 @@ from numpy.typing import NDArray
 from hadamard_contact_ros.core.observer import observer_update
 from hadamard_contact_ros.foot.dynamics import FootMeasurement
 from hadamard_contact_ros.foot.geometry import force_modes, gap_modes, modal_scale
-from hadamard_contact_ros.foot.params import IcemControllerParams
+from hadamard_contact_ros.foot.params import IcemControllerParams, WalkingParams
 from hadamard_contact_ros.foot.walking import STANCE as PLAN_STANCE
 from hadamard_contact_ros.foot.walking import FootPlan
 
@@ -95,13 +96,15 @@ def _smoothstep(s: float) -> tuple[float, float, float]:
 class IcemController:
     """The controller of one foot; pure: ``step`` returns a new state and never mutates its input."""
 
-    def __init__(self, params: IcemControllerParams) -> None:
+    def __init__(self, params: IcemControllerParams, walking: WalkingParams) -> None:
+        """``walking`` gives the load of a full stance (body weight) and the load-transfer time."""
         self.p = params
+        self.walking = walking
         self.scale = modal_scale(params.half_length, params.half_width)
         self.jn = np.array([params.heave_mass, params.roll_mass, params.pitch_mass])
         self.limits_modal = np.array([params.heave_force_limit, params.roll_torque_limit,
                                       params.pitch_torque_limit]) / np.abs(self.scale)
-        self.weight = params.body_mass * params.gravity
+        self.weight = walking.body_mass * walking.gravity
         self.foot_weight = params.heave_mass * params.gravity
 
     # --- initial state --------------------------------------------------------------------------
@@ -138,9 +141,9 @@ class IcemController:
 
     def _stance_load(self, st: ControllerState, plan: FootPlan, t: float) -> float:
         """ICEM load reference: ramps in from detected contact; follows the plan when it unloads."""
-        p = self.p
-        ramp = self.weight * min(max((t - st.t_contact) / p.double_support, 0.0), 1.0)
-        if plan.phase == PLAN_STANCE and t >= plan.t_liftoff - p.double_support:
+        t_ds = self.walking.double_support
+        ramp = self.weight * min(max((t - st.t_contact) / t_ds, 0.0), 1.0)
+        if plan.phase == PLAN_STANCE and t >= plan.t_liftoff - t_ds:
             return min(ramp, plan.load)
         return ramp
 

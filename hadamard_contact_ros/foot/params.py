@@ -6,14 +6,16 @@ description. The ROS nodes declare them as ROS parameters; offline code builds t
 30 kg carried kinematically, z_c = 0.6 m, step 0.2 m, single support 0.6 s, double support 0.15 s,
 swing height 40 mm, ground 1e5 N/m and 1e3 N s/m per corner, control period 1 ms, plant at 0.1 ms.
 
-Who reads what:
+Who reads what (the group names are the prefixes of :meth:`FootSimConfig.from_mapping`, and suit ROS
+parameter names such as ``walking.step_length``; some names repeat across groups on purpose, e.g. the
+controller's nominal masses and geometry against the plant's true ones):
 
-* :class:`FootPlantParams`, :class:`GroundParams`, :class:`TerrainParams` - the plant (``paddle_foot_plant``);
-  the controller never sees ground or terrain values (the ground is "unknown").
-* :class:`WalkingParams` - the walking pattern; both the plant (for the kinematic horizontal foot path)
-  and the controller (for the plan) build the same pattern from it.
-* :class:`IcemControllerParams` - ``icem_controller``.
-* :class:`FootMetricsParams` - the analysis.
+* ``plant.`` :class:`FootPlantParams`, ``ground.`` :class:`GroundParams`, ``terrain.`` :class:`TerrainParams`
+  - the plant (``paddle_foot_plant``); the controller never sees ground or terrain values (unknown ground).
+* ``walking.`` :class:`WalkingParams` - the walking pattern; the plant (for the kinematic horizontal foot
+  path) and the controller (plan, body weight, load-transfer time) build the same pattern from it.
+* ``controller.`` :class:`IcemControllerParams` - ``icem_controller``.
+* ``metrics.`` :class:`FootMetricsParams` - the analysis.
 """
 
 from __future__ import annotations
@@ -109,7 +111,8 @@ class IcemControllerParams:
     """Acceleration control with a DOB per rigid mode; ``icem`` picks the per-mode control by situation.
 
     Gains act in modal coordinates (metres of corner height, newtons of modal force), see
-    :mod:`hadamard_contact_ros.foot.geometry`.
+    :mod:`hadamard_contact_ros.foot.geometry`. The load of a full stance (body weight) and the load-transfer
+    time come from :class:`WalkingParams`, which the controller node declares too.
     """
 
     icem: bool = param(True, 'true: ICEM (per-mode control by situation); false: position baseline')
@@ -147,9 +150,6 @@ class IcemControllerParams:
                                  unit='N', low=0.0, high=1e4)
     nominal_ground_stiffness: float = param(1e5, 'baseline: expected ground stiffness per corner (sink)',
                                             unit='N/m', low=1.0, high=1e9)
-    body_mass: float = param(30.0, 'body mass (load of a full stance)', unit='kg', low=0.1, high=1000.0)
-    double_support: float = param(0.15, 'ICEM: load-transfer time after detected contact', unit='s',
-                                  low=0.01, high=2.0)
     swing_blend: float = param(0.3, 'after lift-off the reference blends from the lift-off pose to the '
                                'plan over this time', unit='s', low=1e-3, high=5.0)
     heave_force_limit: float = param(1200.0, 'command limit, heave force', unit='N', low=1.0, high=1e6)

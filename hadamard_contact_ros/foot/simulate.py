@@ -78,7 +78,7 @@ def build(config: FootSimConfig) -> tuple[WalkingPattern, Terrain, list[FootPlan
     terrain = Terrain.from_params(config.terrain, wp.steps, pp.half_length, pp.half_width, wp.step_length,
                                   wp.foot_separation)
     plants = [FootPlant(f, pp, config.ground, terrain, pattern) for f in (0, 1)]
-    return pattern, terrain, plants, IcemController(config.controller)
+    return pattern, terrain, plants, IcemController(config.controller, config.walking)
 
 
 def initial_states(pattern: WalkingPattern, plants: list[FootPlant], ctrl: IcemController
