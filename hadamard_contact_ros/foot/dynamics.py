@@ -1,0 +1,194 @@
+"""The rigid paddle foot plant: heave, roll, pitch on the unknown ground (DESIGN.md section 2).
+
+One foot, small angles, pose ``q = (z, phi, theta)``:
+
+    m z''          = F_heave - m gravity + sum_i f_i
+    I_roll phi''   = tau_roll  + sum_i  y_i f_i
+    I_pitch theta'' = tau_pitch - sum_i x_i f_i      (i.e. M q'' = u + J^T f + gravity)
+
+with ``f_i`` the unilateral spring-damper ground (:mod:`hadamard_contact_ros.foot.ground`) acting on the
+gaps ``g_i = z_i - h_i``. The command ``u = (F_heave, tau_roll, tau_pitch)`` (the leg's force on the foot,
+positive up, and the ankle torques) is clipped to the actuator limits and held over the control period,
+which is integrated by ``substeps`` classic RK4 steps (0.1 ms by default). The body is carried
+kinematically: the leg load reaches the ground only through the heave command, and the foot's horizontal
+position is the walking pattern's (no slip). The ground heights under the corners are evaluated at
+``t_k`` and ``t_{k+1}`` (the foot moves horizontally in swing) and interpolated linearly in between, so
+the ground's own vertical rate enters the damper.
+
+The plant is deterministic and its state explicit (:class:`FootState`): a lockstep graph that calls
+``measure`` and ``step`` in the same order reproduces :func:`~hadamard_contact_ros.foot.simulate.simulate`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from hadamard_contact_ros.foot.geometry import corners, pose_jacobian
+from hadamard_contact_ros.foot.ground import corner_forces
+from hadamard_contact_ros.foot.params import FootPlantParams, GroundParams
+from hadamard_contact_ros.foot.terrain import Terrain
+from hadamard_contact_ros.foot.walking import WalkingPattern
+
+
+@dataclass(frozen=True)
+class FootState:
+    """Plant state at step ``k`` (time ``k Ts``): pose ``q = (z, phi, theta)`` and its rate."""
+
+    k: int
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class FootMeasurement:
+    """What the plant publishes for step ``k``: joint states, corner gaps and corner forces."""
+
+    k: int
+    t: float
+    q: NDArray[np.float64]        # heave [m], roll [rad], pitch [rad]
+    qd: NDArray[np.float64]       # their rates
+    gaps: NDArray[np.float64]     # corner gap sensors g_i = z_i - h_i, clipped to the sensor range [m]
+    forces: NDArray[np.float64]   # corner force sensors f_i >= 0 [N] (the ground's force plus noise)
+
+
+class FootPlant:
+    """Foot ``foot`` (0 left, 1 right) of the walk, on its own lane of the terrain."""
+
+    def __init__(self, foot: int, params: FootPlantParams, ground: GroundParams, terrain: Terrain,
+                 pattern: WalkingPattern) -> None:
+        self.foot = foot
+        self.p = params
+        self.ground = ground
+        self.terrain = terrain
+        self.pattern = pattern
+        self.ts = params.control_period
+        self.corner_xy = corners(params.half_length, params.half_width)
+        self.jac = pose_jacobian(params.half_length, params.half_width)
+        self.inv_mass = 1.0 / np.array([params.foot_mass, params.roll_inertia, params.pitch_inertia])
+        self.gravity_force = np.array([-params.foot_mass * params.gravity, 0.0, 0.0])
+        self.limits = np.array([params.heave_force_limit, params.roll_torque_limit, params.pitch_torque_limit])
+
+    # --- states -----------------------------------------------------------------------------------
+    def rest_state(self, load: float, k: int = 0) -> FootState:
+        """Static equilibrium on the (flat) initial foothold carrying ``load`` plus the foot's weight."""
+        h = self.ground_heights(k * self.ts)
+        z = float(np.mean(h)) - (load + self.p.foot_mass * self.p.gravity) / (4.0 * self.ground.stiffness)
+        return FootState(k, np.array([z, 0.0, 0.0]), np.zeros(3))
+
+    def ground_heights(self, t: float) -> NDArray[np.float64]:
+        """True ground height under the four corners at ``t`` (plant side; the controller never sees it)."""
+        return self.terrain.corner_heights(self.foot, self.pattern.foot_x(self.foot, t),
+                                           self.terrain.lane_y[self.foot], self.corner_xy)
+
+    def _ground_segment(self, k: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        h0 = self.ground_heights(k * self.ts)
+        h1 = self.ground_heights((k + 1) * self.ts)
+        return h0, (h1 - h0) / self.ts
+
+    # --- outputs ----------------------------------------------------------------------------------
+    def contact_forces(self, q: NDArray[np.float64], qd: NDArray[np.float64], h: NDArray[np.float64],
+                       hd: NDArray[np.float64]) -> NDArray[np.float64]:
+        g = self.jac @ q - h
+        gd = self.jac @ qd - hd
+        return corner_forces(g, gd, self.ground.stiffness, self.ground.damping)
+
+    def truth(self, state: FootState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Noise-free corner gaps and ground forces at step ``state.k`` (for analysis, not the controller)."""
+        h, hd = self._ground_segment(state.k)
+        return self.jac @ state.q - h, self.contact_forces(state.q, state.qd, h, hd)
+
+    def measure(self, state: FootState) -> FootMeasurement:
+        """The sensors: joint states, gap sensors (range, noise) and corner force sensors (noise)."""
+        gaps, f = self.truth(state)
+        if self.p.gap_noise > 0.0 or self.p.force_noise > 0.0:
+            # drawn from (seed, foot, k): no generator state to carry, the same in any process
+            rng = np.random.default_rng([self.p.noise_seed, self.foot, state.k])
+            gaps = gaps + self.p.gap_noise * rng.standard_normal(4)
+            f = np.maximum(f + self.p.force_noise * rng.standard_normal(4), 0.0)
+        return FootMeasurement(state.k, state.k * self.ts, state.q.copy(), state.qd.copy(),
+                               np.minimum(gaps, self.p.gap_sensor_range), f)
+
+    # --- dynamics ---------------------------------------------------------------------------------
+    def clip_command(self, command: ArrayLike) -> NDArray[np.float64]:
+        return np.clip(np.asarray(command, dtype=float), -self.limits, self.limits)
+
+    def step(self, state: FootState, command: ArrayLike) -> FootState:
+        """Advance one control period from ``state`` with ``command`` (3,) held: state at ``k + 1``."""
+        u = self.clip_command(command) + self.gravity_force
+        h0, hd = self._ground_segment(state.k)
+        n = self.p.substeps
+        dt = self.ts / n
+        inv_m = self.inv_mass
+        kg, bg = self.ground.stiffness, self.ground.damping
+
+        a_free = u * inv_m
+        if self._airborne(state, a_free, h0, hd):
+            # no corner reaches the ground within the period: constant acceleration, integrated exactly
+            q = state.q + self.ts * state.qd + 0.5 * self.ts**2 * a_free
+            return FootState(state.k + 1, q, state.qd + self.ts * a_free)
+
+        # RK4 on plain floats: four corners, three modes (numpy's per-call overhead would dominate here)
+        cx = [float(c) for c in self.corner_xy[:, 0]]
+        cy = [float(c) for c in self.corner_xy[:, 1]]
+        h0l = [float(x) for x in h0]
+        hdl = [float(x) for x in hd]
+        u0, u1, u2 = (float(x) for x in u)
+        im0, im1, im2 = (float(x) for x in inv_m)
+
+        def acc(z, ph, th, vz, vph, vth, tau):
+            fz = fr = fp = 0.0
+            for i in range(4):
+                x, y = cx[i], cy[i]
+                g = z + y * ph - x * th - (h0l[i] + tau * hdl[i])
+                if g < 0.0:
+                    f = -kg * g - bg * (vz + y * vph - x * vth - hdl[i])
+                    if f > 0.0:
+                        fz += f
+                        fr += y * f
+                        fp -= x * f
+            return (u0 + fz) * im0, (u1 + fr) * im1, (u2 + fp) * im2
+
+        z, ph, th = (float(x) for x in state.q)
+        vz, vph, vth = (float(x) for x in state.qd)
+        half = 0.5 * dt
+        for i in range(n):
+            tau = i * dt
+            a1 = acc(z, ph, th, vz, vph, vth, tau)
+            v2 = (vz + half * a1[0], vph + half * a1[1], vth + half * a1[2])
+            a2 = acc(z + half * vz, ph + half * vph, th + half * vth, *v2, tau + half)
+            v3 = (vz + half * a2[0], vph + half * a2[1], vth + half * a2[2])
+            a3 = acc(z + half * v2[0], ph + half * v2[1], th + half * v2[2], *v3, tau + half)
+            v4 = (vz + dt * a3[0], vph + dt * a3[1], vth + dt * a3[2])
+            a4 = acc(z + dt * v3[0], ph + dt * v3[1], th + dt * v3[2], *v4, tau + dt)
+            s6 = dt / 6.0
+            z += s6 * (vz + 2.0 * v2[0] + 2.0 * v3[0] + v4[0])
+            ph += s6 * (vph + 2.0 * v2[1] + 2.0 * v3[1] + v4[1])
+            th += s6 * (vth + 2.0 * v2[2] + 2.0 * v3[2] + v4[2])
+            vz += s6 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
+            vph += s6 * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1])
+            vth += s6 * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2])
+        q, qd = np.array([z, ph, th]), np.array([vz, vph, vth])
+        return FootState(state.k + 1, q, qd)
+
+    def _airborne(self, state: FootState, a_free: NDArray[np.float64], h0: NDArray[np.float64],
+                  hd: NDArray[np.float64]) -> bool:
+        """True if every gap stays positive over the period under free flight (then no force acts).
+
+        The gap of corner ``i`` is the quadratic ``g0 + (v - hd) tau + a tau^2 / 2`` on ``[0, Ts]``; it is
+        checked at both ends and at its vertex, so the test is exact, not a heuristic."""
+        ts = self.ts
+        g0 = self.jac @ state.q - h0
+        if np.any(g0 <= 0.0):
+            return False
+        gv = self.jac @ state.qd - hd
+        ga = self.jac @ a_free
+        if np.any(g0 + gv * ts + 0.5 * ga * ts * ts <= 0.0):
+            return False
+        with np.errstate(divide='ignore', invalid='ignore'):
+            tv = np.where(ga > 0.0, -gv / ga, -1.0)
+        inside = (tv > 0.0) & (tv < ts)
+        return not np.any(inside & (g0 + gv * tv + 0.5 * ga * tv * tv <= 0.0))
+
