@@ -17,6 +17,7 @@ EXECUTABLES = {
     'bilateral_graph': 'hadamard_contact_ros.nodes.all_in_one:main_bilateral',
     'simulate': 'hadamard_contact_ros.cli.simulate:main',
     'analyze': 'hadamard_contact_ros.cli.analyze:main',
+    'paddle_foot_simulate': 'hadamard_contact_ros.foot.cli:main',
     'bag_recorder': 'hadamard_contact_ros.bag.recorder_node:main',
     'bag_player': 'hadamard_contact_ros.bag.player_node:main',
 }
