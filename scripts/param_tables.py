@@ -1,6 +1,8 @@
-"""Print the Markdown tables of every node's parameters (for README.md), from the declarations themselves.
+"""Print docs/parameters.md: the Markdown tables of every node's parameters, from the declarations.
 
-    .venv/bin/python scripts/param_tables.py
+    .venv/bin/python scripts/param_tables.py > docs/parameters.md
+
+``test/test_docs.py`` checks that the file is current.
 """
 
 from hadamard_contact_ros.bilateral.params import ControllerParams, OperatorParams, PlantParams, WallParams
@@ -16,8 +18,20 @@ SECTIONS = [
     ('`bilateral_controller`, `operator`, `environment`: timing', ResponderParams),
 ]
 
-if __name__ == '__main__':
+HEADER = """# Parameters of every node
+
+Generated from the declarations (`.venv/bin/python scripts/param_tables.py > docs/parameters.md`); each is a
+ROS parameter with this range in its descriptor, validated at start-up and on change. Defaults are set per
+node in `config/bilateral.yaml`.
+"""
+
+
+def render() -> str:
+    parts = [HEADER]
     for title, cls in SECTIONS:
-        print(f'#### {title}\n')
-        print(describe(cls))
-        print()
+        parts.append(f'#### {title}\n\n{describe(cls)}\n')
+    return '\n'.join(parts)
+
+
+if __name__ == '__main__':
+    print(render(), end='')
