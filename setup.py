@@ -16,6 +16,8 @@ EXECUTABLES = {
     'bilateral_controller': 'hadamard_contact_ros.nodes.bilateral_controller:main',
     'bilateral_graph': 'hadamard_contact_ros.nodes.all_in_one:main_bilateral',
     'simulate': 'hadamard_contact_ros.cli.simulate:main',
+    'analyze': 'hadamard_contact_ros.cli.analyze:main',
+    'paddle_foot_simulate': 'hadamard_contact_ros.foot.cli:main',
     'bag_recorder': 'hadamard_contact_ros.bag.recorder_node:main',
     'bag_player': 'hadamard_contact_ros.bag.player_node:main',
 }
@@ -35,6 +37,5 @@ setup(
     maintainer_email='maintainers@hadamard-contact-ros.invalid',
     description='Modal bilateral teleoperation and the ICEM paddle foot (Hadamard modes) as a ROS 2 graph.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={'console_scripts': [f'{k} = {v}' for k, v in EXECUTABLES.items()]},
 )

@@ -37,6 +37,7 @@ from rclpy.qos import qos_policy_name_from_kind
 
 from hadamard_contact_ros.bag.cli_args import overrides
 from hadamard_contact_ros.bag.errors import BagError
+from hadamard_contact_ros.ros.sweep import sweep
 from hadamard_contact_ros.bag.ros_types import ensure_definition, message_class, qos_to_dict, request_qos
 from hadamard_contact_ros.bag.topic_filter import TopicFilter
 from hadamard_contact_ros.bag.writer import BagWriter, Connection
@@ -139,6 +140,8 @@ class BagRecorder(Node):
         self.exit_code = 0
         self.ready = False
         self.received = 0
+        self.swept = 0
+        """Messages taken by the sweep rather than an executor event (a measure of missed events)."""
         self.lost = 0
         self._last_rx = time.monotonic()
         self._started = time.monotonic()
@@ -151,6 +154,7 @@ class BagRecorder(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(p.discovery_period, self._discover, clock=steady)
         self.create_timer(p.flush_period, self._flush, clock=steady)
+        self.create_timer(0.05, self._sweep, clock=steady)
         self._discover()
 
     # -- discovery ---------------------------------------------------------------------------------------
@@ -248,6 +252,11 @@ class BagRecorder(Node):
         self.received += 1
         self._last_rx = time.monotonic()
 
+    def _sweep(self) -> None:
+        """Take what the executor was not told about (see :mod:`hadamard_contact_ros.ros.sweep`)."""
+        if not self.bag.closed:
+            self.swept += sweep(self)
+
     def _flush(self) -> None:
         self._sim_time = self._clock.ros_time_is_active  # use_sim_time may be switched at run time
         if self.bag.closed:
@@ -264,7 +273,8 @@ class BagRecorder(Node):
         self.exit_code, self.done = 1, True
 
     def drained(self) -> bool:
-        """For the runtime's draining shutdown: nothing arrived for a little while."""
+        """For the runtime's draining shutdown: nothing arrived for a little while, nothing left unread."""
+        self._sweep()
         return time.monotonic() - self._last_rx > 0.3
 
     def close(self) -> None:
@@ -277,6 +287,8 @@ class BagRecorder(Node):
         if self.lost:
             self.bag.custom_data['messages_lost'] = str(self.lost)
         self.bag.close()
+        if self.swept:
+            self.get_logger().info(f'{self.swept} messages were taken by the periodic sweep')
         print(f'recorded {self.bag.message_count} messages on {len(self._subs)} topics to {self.path} '
               f'(lost {self.lost})', flush=True)
 
