@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from nodes_util import domain  # noqa: F401 - fixture
 
 from hadamard_contact_ros.bag import (BagCorruptError, BagExistsError, BagNotFoundError, BagWriteError,
                                       BagWriter, NotABagError, UnknownStorageError, UnknownTypeError, bag_info,
@@ -257,7 +258,7 @@ def test_writer_errors(tmp_path: Path) -> None:
     other.close()
 
 
-def test_cdr_and_type_hash_match_rclpy() -> None:
+def test_cdr_and_type_hash_match_rclpy(domain: int) -> None:
     """Our serializer produces rclpy's bytes, and the RIHS01 hashes are the ones rclpy advertises."""
     rclpy = pytest.importorskip('rclpy')
     from rclpy.serialization import serialize_message
@@ -280,7 +281,7 @@ def test_cdr_and_type_hash_match_rclpy() -> None:
     from geometry_msgs.msg import WrenchStamped
     from rosgraph_msgs.msg import Clock
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(os.environ.get('HCR_TEST_DOMAIN', '121')))
+    rclpy.init(context=context, domain_id=domain)
     try:
         node = rclpy.create_node('hash_probe', context=context)
         types = {'/a': (JointState, JS), '/b': (WrenchStamped, WS), '/c': (Clock, 'rosgraph_msgs/msg/Clock')}

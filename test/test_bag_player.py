@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 
 import pytest
-from nodes_util import PY, Proc, recorder, ros_env
+from nodes_util import PY, Proc, domain, recorder, ros_env  # noqa: F401 - fixture
 
 from hadamard_contact_ros.bag import BagWriter, read_messages, serialize
 
@@ -39,8 +39,7 @@ def by_topic(path: Path) -> dict[str, list[tuple[int, int]]]:
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
-def test_replay_is_recorded_in_full_with_bag_clock_and_remap(tmp_path: Path, storage: str) -> None:
-    domain = 137 if storage == 'mcap' else 138
+def test_replay_is_recorded_in_full_with_bag_clock_and_remap(tmp_path: Path, storage: str, domain: int) -> None:
     make_bag(tmp_path / 'orig', 1500, storage=storage)
     # sqlite3: read ahead by the prefetch thread instead of preloading (preload_mb 0), the path of big bags
     preload = ['-p', 'preload_mb:=0.0'] if storage == 'sqlite3' else []
@@ -67,12 +66,11 @@ def test_replay_is_recorded_in_full_with_bag_clock_and_remap(tmp_path: Path, sto
     assert sum(s >= 5_000_000_000 for s in stamps) >= len(stamps) - 2, sorted(stamps)[:5]
 
 
-def test_pause_resume_and_rate_services(tmp_path: Path) -> None:
+def test_pause_resume_and_rate_services(tmp_path: Path, domain: int) -> None:
     rclpy = pytest.importorskip('rclpy')
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
     from std_srvs.srv import SetBool, Trigger
-    domain = 139
     make_bag(tmp_path / 'orig', 200, topics=('/a',))
     play = player(domain, str(tmp_path / 'orig'), '--start-paused')
     ctx = rclpy.Context()
@@ -129,18 +127,18 @@ def _bad_bags(tmp: Path) -> dict[str, Path]:
             'foreign file': tmp / 'zip.mcap', 'no metadata': tmp / 'plain', 'unknown type': tmp / 'custom'}
 
 
-def test_bad_bags_give_one_line_and_exit_1(tmp_path: Path) -> None:
+def test_bad_bags_give_one_line_and_exit_1(tmp_path: Path, domain: int) -> None:
     expected = {'missing': 'does not exist', 'truncated': 'truncated or damaged',
                 'foreign metadata': 'not rosbag2 metadata', 'foreign file': 'truncated or damaged',
                 'no metadata': 'no metadata.yaml', 'unknown type': 'not installed for Python'}
-    procs = {k: player(140, str(p)) for k, p in _bad_bags(tmp_path).items()}
+    procs = {k: player(domain, str(p)) for k, p in _bad_bags(tmp_path).items()}
     for k, proc in procs.items():
         assert proc.p.wait(30) == 1, (k, proc.err)
         proc.stop()
         errors = [line for line in proc.err if not line.startswith('[WARN]')]  # the skip warning is logged
         assert len(errors) == 1, (k, proc.err)
         assert errors[0].startswith('bag_player: ') and expected[k] in errors[0], (k, proc.err)
-    none = player(140)
+    none = player(domain)
     assert none.p.wait(30) == 2 and none.err == ['bag_player: no bag given: bag_player BAG (or -p bag:=PATH)']
     none.stop()
 
@@ -155,8 +153,7 @@ def recorded(path: Path, topic: str) -> int:
     return t.message_count if t else 0
 
 
-def test_loop_offset_filter_delay_and_clock(tmp_path: Path) -> None:
-    domain = 137
+def test_loop_offset_filter_delay_and_clock(tmp_path: Path, domain: int) -> None:
     make_bag(tmp_path / 'orig', 200, topics=('/a', '/b'))  # bag time 5.000 .. 5.199 s
     play = player(domain, str(tmp_path / 'orig'), '--loop', '--start-offset', '0.1', '--topics', '/a',
                   '--delay', '0.2', '--clock', '100', '--wait-for-subscribers', '1')

@@ -11,9 +11,10 @@ from pathlib import Path
 import pytest
 import yaml
 from mcap.reader import make_reader
-from nodes_util import PUBLISHER, PY, Proc, publish, recorder, ros_env
+from nodes_util import PUBLISHER, PY, Proc, domain, publish, recorder, ros_env  # noqa: F401 - fixture
 
 from hadamard_contact_ros.bag import bag_info, read_messages, type_hash
+from hadamard_contact_ros.ros.qos import LOOP
 
 JS = 'sensor_msgs/msg/JointState'
 
@@ -26,15 +27,15 @@ def indices(path: Path) -> dict[str, list[int]]:
 
 
 CASES = {
-    'mcap-zstd-split-simtime': (131, ['storage:=mcap', 'compression:=zstd', 'max_bag_size:=150000',
+    'mcap-zstd-split-simtime': (['storage:=mcap', 'compression:=zstd', 'max_bag_size:=150000',
                                       'use_sim_time:=true'], ['--clock']),
-    'sqlite3-zstd-split': (132, ['storage:=sqlite3', 'compression:=zstd', 'max_bag_duration:=0.4'], []),
+    'sqlite3-zstd-split': (['storage:=sqlite3', 'compression:=zstd', 'max_bag_duration:=0.4'], []),
 }
 
 
 @pytest.mark.parametrize('case', CASES)
-def test_every_published_message_is_in_the_bag(tmp_path: Path, case: str) -> None:
-    domain, params, pub_extra = CASES[case]
+def test_every_published_message_is_in_the_bag(tmp_path: Path, case: str, domain: int) -> None:
+    params, pub_extra = CASES[case]
     topics = ['/master/state', '/slave/state']
     rec = recorder(tmp_path, 'run', domain, "topics:=['/master/state', '/slave/state']",
                    "wait_for_topics:=['/master/state', '/slave/state']", *params)
@@ -67,8 +68,7 @@ def test_every_published_message_is_in_the_bag(tmp_path: Path, case: str) -> Non
         assert 0 <= info.start_ns <= info.end_ns < 5_000_000_000
 
 
-def test_sigkill_mid_run_leaves_a_readable_bag(tmp_path: Path) -> None:
-    domain = 133
+def test_sigkill_mid_run_leaves_a_readable_bag(tmp_path: Path, domain: int) -> None:
     rec = recorder(tmp_path, 'killed', domain, "topics:=['/a']", "wait_for_topics:=['/a']", 'flush_period:=0.1')
     pub = subprocess.Popen([PY, PUBLISHER, '--topics', '/a', '--count', '3000', '--rate', '1000',
                             '--timeout', '20'], env=ros_env(domain), stdout=subprocess.PIPE,
@@ -95,8 +95,7 @@ def test_sigkill_mid_run_leaves_a_readable_bag(tmp_path: Path) -> None:
         assert sum(1 for _ in make_reader(f, validate_crcs=True).iter_messages()) == len(got)
 
 
-def test_selection_by_regex_and_exclude(tmp_path: Path) -> None:
-    domain = 134
+def test_selection_by_regex_and_exclude(tmp_path: Path, domain: int) -> None:
     # The ros2-bag-record-like CLI this time (the other tests use parameters).
     rec = Proc([PY, '-m', 'hadamard_contact_ros.bag.recorder_node', '-e', '^/keep/', '-o', str(tmp_path / 'sel'),
                 '--wait-for-topics', '/keep/a', '--exclude-topics', '/keep/b'], ros_env(domain))
@@ -109,18 +108,17 @@ def test_selection_by_regex_and_exclude(tmp_path: Path) -> None:
     assert set(bag_info(tmp_path / 'sel').topics) == {'/keep/a'}
 
 
-def test_bad_parameter_is_one_line_and_exit_2(tmp_path: Path) -> None:
-    rec = recorder(tmp_path, 'bad', 135, 'regex:=(')
+def test_bad_parameter_is_one_line_and_exit_2(tmp_path: Path, domain: int) -> None:
+    rec = recorder(tmp_path, 'bad', domain, 'regex:=(')
     assert rec.p.wait(30) == 2
     rec.stop()
     assert len(rec.err) == 1 and 'regex' in rec.err[0] and 'regular expression' in rec.err[0], rec.err
     assert not (tmp_path / 'bad').exists()
 
 
-def test_a_flood_is_accounted_for(tmp_path: Path) -> None:
+def test_a_flood_is_accounted_for(tmp_path: Path, domain: int) -> None:
     """Past what it can take (20 kHz from a keep-last-1000 publisher) the recorder may lose messages, but
     it reports every one the middleware saw lost: recorded + reported lost == published."""
-    domain = 130
     rec = recorder(tmp_path, 'flood', domain, "topics:=['/f']", "wait_for_topics:=['/f']")
     try:
         res = publish(domain, ['/f'], 20000, 20000)
@@ -133,16 +131,15 @@ def test_a_flood_is_accounted_for(tmp_path: Path) -> None:
     assert recorded + lost == 20000, rec.lines[-1]
 
 
-def test_existing_bag_is_refused_in_one_line(tmp_path: Path) -> None:
+def test_existing_bag_is_refused_in_one_line(tmp_path: Path, domain: int) -> None:
     (tmp_path / 'taken').mkdir()
-    rec = recorder(tmp_path, 'taken', 135, "topics:=['/a']")
+    rec = recorder(tmp_path, 'taken', domain, "topics:=['/a']")
     assert rec.p.wait(30) == 1
     rec.stop()
     assert rec.err == [f'bag_recorder: {tmp_path / "taken"} exists already; choose a new bag name or delete it']
 
 
-def test_sigint_mid_run_closes_a_complete_bag(tmp_path: Path) -> None:
-    domain = 129
+def test_sigint_mid_run_closes_a_complete_bag(tmp_path: Path, domain: int) -> None:
     rec = recorder(tmp_path, 'stopped', domain, "topics:=['/a']", "wait_for_topics:=['/a']")
     pub = subprocess.Popen([PY, PUBLISHER, '--topics', '/a', '--count', '6000', '--rate', '2000'],
                            env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

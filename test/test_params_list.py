@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import pytest
+from nodes_util import domain  # noqa: F401 - fixture
 
 from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.spec import from_mapping, param, specs
@@ -28,11 +29,11 @@ def test_spec_list_kind() -> None:
 
 @pytest.mark.parametrize('args,expected', [([], ((), ('/x',))),
                                            (['-p', 'topics:=[/a, /b]', '-p', 'more:=[]'], (('/a', '/b'), ()))])
-def test_declared_as_string_array(args: list[str], expected: tuple) -> None:
+def test_declared_as_string_array(args: list[str], expected: tuple, domain: int) -> None:
     rclpy = pytest.importorskip('rclpy')
     from hadamard_contact_ros.ros.params import DeclaredParams
     ctx = rclpy.Context()
-    rclpy.init(args=['x', '--ros-args', *args], context=ctx, domain_id=136)
+    rclpy.init(args=['x', '--ros-args', *args], context=ctx, domain_id=domain)
     try:
         node = rclpy.create_node('p', context=ctx)
         v = DeclaredParams(node, P).value
@@ -42,11 +43,11 @@ def test_declared_as_string_array(args: list[str], expected: tuple) -> None:
         rclpy.shutdown(context=ctx)
 
 
-def test_wrong_type_names_the_parameter() -> None:
+def test_wrong_type_names_the_parameter(domain: int) -> None:
     rclpy = pytest.importorskip('rclpy')
     from hadamard_contact_ros.ros.params import DeclaredParams
     ctx = rclpy.Context()
-    rclpy.init(args=['x', '--ros-args', '-p', 'topics:=/a'], context=ctx, domain_id=136)
+    rclpy.init(args=['x', '--ros-args', '-p', 'topics:=/a'], context=ctx, domain_id=domain)
     try:
         node = rclpy.create_node('p', context=ctx)
         with pytest.raises(ParameterError, match=r"topics: wrong type.*list"):

@@ -37,7 +37,6 @@ from rclpy.qos import qos_policy_name_from_kind
 
 from hadamard_contact_ros.bag.cli_args import overrides
 from hadamard_contact_ros.bag.errors import BagError
-from hadamard_contact_ros.ros.sweep import sweep
 from hadamard_contact_ros.bag.ros_types import ensure_definition, message_class, qos_to_dict, request_qos
 from hadamard_contact_ros.bag.topic_filter import TopicFilter
 from hadamard_contact_ros.bag.writer import BagWriter, Connection
@@ -45,6 +44,7 @@ from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.spec import param
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.runtime import StartupError, main_of
+from hadamard_contact_ros.ros.sweep import sweep
 
 
 @dataclass(frozen=True)
@@ -280,6 +280,7 @@ class BagRecorder(Node):
     def close(self) -> None:
         if self.bag.closed:
             return
+        self._sweep()  # whatever is still queued in the readers goes into the bag too
         self._poll_lost()
         for _, handler in self._lost_handlers:  # destroy_node() expects to find them among the waitables
             self.add_waitable(handler)
