@@ -20,6 +20,7 @@ from hadamard_contact_ros.bilateral.config import BilateralConfig
 from hadamard_contact_ros.bilateral.device import device_step, model_of
 from hadamard_contact_ros.bilateral.operator import hand_force
 from hadamard_contact_ros.bilateral.wall import wall_force
+from hadamard_contact_ros.core.plant import LinearActuatorModel
 
 
 @dataclass
@@ -64,30 +65,144 @@ RUN_FIELDS = ('x_sum', 'x_diff', 'v_sum', 'v_diff', 'f_sum', 'f_diff', 'dis_sum'
               'ext_diff')
 
 
+def _loop(n: int, ts: float, mm, ms, pm, ps, pc, po, pw):
+    """The experiment's steps, the same for floats (one scenario) and arrays (a batch).
+
+    Yields ``(state_k, outputs_k)`` for ``k = 0..n-1``, then ``(state_n, None)``: ``state`` is
+    ``(x_m, v_m, applied_m, x_s, v_s, applied_s)``, ``outputs`` ``(f_h, f_e, cmd_m, cmd_s)`` followed by the
+    controller's :data:`OUTPUT_FIELDS`.
+    """
+    x_m, v_m, x_s, v_s = pm.initial_position, pm.initial_velocity, ps.initial_position, ps.initial_velocity
+    a_m = a_s = 0.0 * x_m
+    cs = ctl.ControllerState()
+    sensor = pc.force_sensing == 'sensor'
+    for k in range(n):
+        f_h = hand_force(po, k * ts, x_m, v_m)
+        f_e = wall_force(pw, x_s, v_s)
+        cs, o = ctl.step(pc, cs, x_m, v_m, x_s, v_s, f_h if sensor else None, f_e if sensor else None, a_m, a_s)
+        yield ((x_m, v_m, a_m, x_s, v_s, a_s),
+               (f_h, f_e, o.force_master, o.force_slave, o.x_sum, o.x_diff, o.v_sum, o.v_diff, o.force_sum,
+                o.force_diff, o.disturbance_sum, o.disturbance_diff, o.external_sum, o.external_diff))
+        x_m, v_m, a_m = device_step(mm, pm, x_m, v_m, o.force_master, f_h)
+        x_s, v_s, a_s = device_step(ms, ps, x_s, v_s, o.force_slave, f_e)
+    yield (x_m, v_m, a_m, x_s, v_s, a_s), None
+
+
+def _run_of(ts: float, n: int, state: np.ndarray, out: np.ndarray) -> BilateralRun:
+    """``state``: (n+1, 6, ...), ``out``: (n, 14, ...) -> the run's arrays (time on the first axis)."""
+    cols = {name: out[:, 4 + i] for i, name in enumerate(RUN_FIELDS)}
+    return BilateralRun(ts=ts, t=np.arange(n + 1) * ts, x_m=state[:, 0], v_m=state[:, 1], applied_m=state[:, 2],
+                        x_s=state[:, 3], v_s=state[:, 4], applied_s=state[:, 5], f_h=out[:, 0], f_e=out[:, 1],
+                        cmd_m=out[:, 2], cmd_s=out[:, 3], **cols)
+
+
 def simulate(cfg: BilateralConfig) -> BilateralRun:
     """One scenario, on Python floats (fast for a single run)."""
     n = cfg.steps
     ts = cfg.master.ts
-    mm, ms = model_of(cfg.master), model_of(cfg.slave)
-    pm, ps, pc, po, pw = cfg.master, cfg.slave, cfg.controller, cfg.operator, cfg.wall
-    state = np.zeros((n + 1, 6))
-    out = np.zeros((n, 4 + len(OUTPUT_FIELDS)))
-    x_m, v_m, x_s, v_s = pm.initial_position, pm.initial_velocity, ps.initial_position, ps.initial_velocity
-    a_m = a_s = 0.0
-    cs = ctl.ControllerState()
-    sensor = pc.force_sensing == 'sensor'
-    for k in range(n):
-        state[k] = (x_m, v_m, a_m, x_s, v_s, a_s)
-        t = k * ts
-        f_h = hand_force(po, t, x_m, v_m)
-        f_e = wall_force(pw, x_s, v_s)
-        cs, o = ctl.step(pc, cs, x_m, v_m, x_s, v_s, f_h if sensor else None, f_e if sensor else None, a_m, a_s)
-        out[k, :4] = (f_h, f_e, o.force_master, o.force_slave)
-        out[k, 4:] = [getattr(o, name) for name in OUTPUT_FIELDS]
-        x_m, v_m, a_m = device_step(mm, pm, x_m, v_m, o.force_master, f_h)
-        x_s, v_s, a_s = device_step(ms, ps, x_s, v_s, o.force_slave, f_e)
-    state[n] = (x_m, v_m, a_m, x_s, v_s, a_s)
-    cols = dict(zip(RUN_FIELDS, out[:, 4:].T))
-    return BilateralRun(ts=ts, t=np.arange(n + 1) * ts, x_m=state[:, 0], v_m=state[:, 1], applied_m=state[:, 2],
-                        x_s=state[:, 3], v_s=state[:, 4], applied_s=state[:, 5], f_h=out[:, 0], f_e=out[:, 1],
-                        cmd_m=out[:, 2], cmd_s=out[:, 3], **cols)
+    states, outs = [], []
+    for st, o in _loop(n, ts, model_of(cfg.master), model_of(cfg.slave), cfg.master, cfg.slave, cfg.controller,
+                       cfg.operator, cfg.wall):
+        states.append(st)
+        if o is not None:
+            outs.append(o)
+    state = np.array(states, dtype=float).reshape(n + 1, 6)
+    out = np.array(outs, dtype=float).reshape(n, 4 + len(OUTPUT_FIELDS))
+    return _run_of(ts, n, state, out)
+
+
+# -- many scenarios at once ----------------------------------------------------------------------------
+
+BATCH_SHARED = {
+    'master': ('ts', 'duration', 'integrator', 'substeps'),
+    'slave': ('ts', 'duration', 'integrator', 'substeps'),
+    'controller': ('ts', 'controller', 'force_sensing'),
+    'operator': ('ts', 'profile', 'push_start', 'push_duration', 'return_start', 'return_duration', 'frequency'),
+    'wall': ('ts', 'enabled'),
+}
+"""Parameters that pick a code path or the time grid: equal in every scenario of a batch. Every other
+parameter (gains, masses, wall stiffness and position, operator impedance and amplitude, limits ...) may
+differ per scenario."""
+
+
+class _Stacked:
+    """A parameter set whose fields are floats where all scenarios agree and arrays where they differ."""
+
+    def __init__(self, values: dict) -> None:
+        self.__dict__.update(values)
+
+
+def _stack(part: str, objs: list) -> _Stacked:
+    values = {}
+    for f in fields(objs[0]):
+        vals = [getattr(o, f.name) for o in objs]
+        if all(v == vals[0] for v in vals):
+            values[f.name] = vals[0]
+        elif f.name in BATCH_SHARED[part] or not isinstance(vals[0], (int, float)) or isinstance(vals[0], bool):
+            raise ValueError(f'{part}.{f.name} differs between scenarios ({sorted(set(map(str, vals)))}); a batch '
+                             f'shares {", ".join(BATCH_SHARED[part])} and every non-numeric parameter; run '
+                             f'one batch per value')
+        else:
+            values[f.name] = np.array(vals, dtype=float)
+    return _Stacked(values)
+
+
+class _StackedModel:
+    """Per-scenario transition coefficients with :meth:`LinearActuatorModel.step` (the same arithmetic)."""
+
+    def __init__(self, models: list) -> None:
+        self._c = tuple(np.array(c) for c in zip(*(m._c for m in models)))
+        if all(len(set(c)) == 1 for c in self._c):
+            self._c = tuple(float(c[0]) for c in self._c)
+
+    step = LinearActuatorModel.step
+
+
+@dataclass
+class BatchRun:
+    """Signals of many scenarios: every array of :class:`BilateralRun` with the scenario on the first axis."""
+
+    ts: float
+    configs: list
+    arrays: dict
+
+    def __len__(self) -> int:
+        return len(self.configs)
+
+    def run(self, i: int) -> BilateralRun:
+        """Scenario ``i`` as a :class:`BilateralRun` (views into the batch's arrays)."""
+        return BilateralRun(ts=self.ts, **{k: (v if k == 't' else v[i]) for k, v in self.arrays.items()})
+
+
+def simulate_batch(cfgs) -> BatchRun:
+    """Many scenarios at once, vectorized: one numpy element per scenario, the same core functions.
+
+    ``cfgs`` is a sequence of :class:`BilateralConfig` (e.g. made with
+    :func:`hadamard_contact_ros.bilateral.config.with_values` for a gain or wall-stiffness sweep). Scenario
+    ``i`` of the result equals ``simulate(cfgs[i])`` (element-wise float64 arithmetic is the same as on
+    Python floats). Parameters in :data:`BATCH_SHARED` must agree between the scenarios.
+    """
+    cfgs = list(cfgs)
+    if not cfgs:
+        raise ValueError('simulate_batch needs at least one scenario')
+    parts = {part: _stack(part, [getattr(c, part) for c in cfgs]) for part in BATCH_SHARED}
+    n = cfgs[0].steps
+    ts = cfgs[0].master.ts
+    size = len(cfgs)
+    for plant in (parts['master'], parts['slave']):  # arrays from step 0 on, so every signal is one
+        plant.initial_position = np.broadcast_to(plant.initial_position, (size,)).astype(float)
+        plant.initial_velocity = np.broadcast_to(plant.initial_velocity, (size,)).astype(float)
+    mm = _StackedModel([model_of(c.master) for c in cfgs])
+    ms = _StackedModel([model_of(c.slave) for c in cfgs])
+    state = np.empty((n + 1, 6, size))
+    out = np.empty((n, 4 + len(OUTPUT_FIELDS), size))
+    k = 0
+    for st, o in _loop(n, ts, mm, ms, parts['master'], parts['slave'], parts['controller'], parts['operator'],
+                       parts['wall']):
+        state[k] = st
+        if o is not None:
+            out[k] = o
+        k += 1
+    run = _run_of(ts, n, state, out)  # fields of shape (time, scenario)
+    arrays = {name: v if name == 't' else np.ascontiguousarray(v.T) for name, v in run.arrays().items()}
+    return BatchRun(ts=ts, configs=cfgs, arrays=arrays)
