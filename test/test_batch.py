@@ -65,3 +65,16 @@ def test_code_path_parameters_must_agree():
         simulate_batch([cfg, with_values(cfg, 'operator', push_start=0.3)])
     with pytest.raises(ValueError):
         simulate_batch([])
+
+
+def test_record_keeps_only_the_named_signals():
+    cfgs = _sweep(_base())[:3]
+    full = simulate_batch(cfgs)
+    part = simulate_batch(cfgs, record=('x_s', 'f_e'))
+    assert set(part.arrays) == {'t', 'x_s', 'f_e'}
+    np.testing.assert_array_equal(part.arrays['x_s'], full.arrays['x_s'])
+    np.testing.assert_array_equal(part.arrays['f_e'], full.arrays['f_e'])
+    with pytest.raises(ValueError):
+        part.run(0)
+    with pytest.raises(ValueError, match='unknown'):
+        simulate_batch(cfgs, record=('nope',))

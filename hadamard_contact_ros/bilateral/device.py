@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 from hadamard_contact_ros.bilateral.params import PlantParams
 from hadamard_contact_ros.core.elementwise import clip, where
 from hadamard_contact_ros.core.plant import LinearActuatorModel
 
 
 def model_of(p: PlantParams) -> LinearActuatorModel:
-    return LinearActuatorModel(mass=p.mass, damping=p.damping, ts=p.ts, integrator=p.integrator,
-                               substeps=p.substeps)
+    """The plant's transition (cached: the matrix exponential costs 20 us to several ms under load)."""
+    return _model(p.mass, p.damping, p.ts, p.integrator, p.substeps)
+
+
+@lru_cache(maxsize=4096)
+def _model(mass: float, damping: float, ts: float, integrator: str, substeps: int) -> LinearActuatorModel:
+    return LinearActuatorModel(mass=mass, damping=damping, ts=ts, integrator=integrator, substeps=substeps)
 
 
 def device_step(model: LinearActuatorModel, p: PlantParams, x, v, command, external):

@@ -160,7 +160,8 @@ class _StackedModel:
 
 @dataclass
 class BatchRun:
-    """Signals of many scenarios: every array of :class:`BilateralRun` with the scenario on the first axis."""
+    """Signals of many scenarios: every array of :class:`BilateralRun` with the scenario on the first axis
+    (``arrays['x_m'][i]`` is scenario ``i``; transposed views of the time-major arrays the loop fills)."""
 
     ts: float
     configs: list
@@ -170,21 +171,35 @@ class BatchRun:
         return len(self.configs)
 
     def run(self, i: int) -> BilateralRun:
-        """Scenario ``i`` as a :class:`BilateralRun` (views into the batch's arrays)."""
+        """Scenario ``i`` as a :class:`BilateralRun` (views into the batch's arrays; needs every signal)."""
+        missing = [f for f in STATE_FIELDS + STEP_FIELDS if f not in self.arrays]
+        if missing:
+            raise ValueError(f'the batch did not record {missing}; use arrays[...] or record every signal')
         return BilateralRun(ts=self.ts, **{k: (v if k == 't' else v[i]) for k, v in self.arrays.items()})
 
 
-def simulate_batch(cfgs) -> BatchRun:
+STATE_FIELDS = ('x_m', 'v_m', 'applied_m', 'x_s', 'v_s', 'applied_s')
+STEP_FIELDS = ('f_h', 'f_e', 'cmd_m', 'cmd_s') + RUN_FIELDS
+"""The order of :func:`_loop`'s state and output tuples, by :class:`BilateralRun` field name."""
+
+
+def simulate_batch(cfgs, record=None) -> BatchRun:
     """Many scenarios at once, vectorized: one numpy element per scenario, the same core functions.
 
     ``cfgs`` is a sequence of :class:`BilateralConfig` (e.g. made with
     :func:`hadamard_contact_ros.bilateral.config.with_values` for a gain or wall-stiffness sweep). Scenario
     ``i`` of the result equals ``simulate(cfgs[i])`` (element-wise float64 arithmetic is the same as on
     Python floats). Parameters in :data:`BATCH_SHARED` must agree between the scenarios.
+    ``record`` names the signals to keep (fields of :class:`BilateralRun`; default all): 1000 scenarios of
+    the default 3 s experiment are 0.5 GB with every signal.
     """
     cfgs = list(cfgs)
     if not cfgs:
         raise ValueError('simulate_batch needs at least one scenario')
+    names = STATE_FIELDS + STEP_FIELDS if record is None else tuple(record)
+    unknown = sorted(set(names) - set(STATE_FIELDS) - set(STEP_FIELDS))
+    if unknown:
+        raise ValueError(f'record: unknown signal(s) {unknown}; choose from {STATE_FIELDS + STEP_FIELDS}')
     parts = {part: _stack(part, [getattr(c, part) for c in cfgs]) for part in BATCH_SHARED}
     n = cfgs[0].steps
     ts = cfgs[0].master.ts
@@ -194,15 +209,18 @@ def simulate_batch(cfgs) -> BatchRun:
         plant.initial_velocity = np.broadcast_to(plant.initial_velocity, (size,)).astype(float)
     mm = _StackedModel([model_of(c.master) for c in cfgs])
     ms = _StackedModel([model_of(c.slave) for c in cfgs])
-    state = np.empty((n + 1, 6, size))
-    out = np.empty((n, 4 + len(OUTPUT_FIELDS), size))
+    si = [STATE_FIELDS.index(f) for f in names if f in STATE_FIELDS]
+    oi = [STEP_FIELDS.index(f) for f in names if f in STEP_FIELDS]
+    state = np.empty((n + 1, len(si), size))
+    out = np.empty((n, len(oi), size))
     k = 0
     for st, o in _loop(n, ts, mm, ms, parts['master'], parts['slave'], parts['controller'], parts['operator'],
                        parts['wall']):
-        state[k] = st
+        state[k] = [st[j] for j in si]
         if o is not None:
-            out[k] = o
+            out[k] = [o[j] for j in oi]
         k += 1
-    run = _run_of(ts, n, state, out)  # fields of shape (time, scenario)
-    arrays = {name: v if name == 't' else np.ascontiguousarray(v.T) for name, v in run.arrays().items()}
+    arrays = {'t': np.arange(n + 1) * ts}
+    arrays.update({STATE_FIELDS[j]: state[:, c].T for c, j in enumerate(si)})  # views, no copy
+    arrays.update({STEP_FIELDS[j]: out[:, c].T for c, j in enumerate(oi)})
     return BatchRun(ts=ts, configs=cfgs, arrays=arrays)

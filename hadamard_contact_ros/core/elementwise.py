@@ -13,7 +13,7 @@ def clip(x, lo, hi):
     if x.__class__ is float and lo.__class__ is float and hi.__class__ is float:  # the nodes' hot path
         return lo if x < lo else hi if x > hi else x
     if isinstance(x, np.ndarray) or isinstance(lo, np.ndarray) or isinstance(hi, np.ndarray):
-        return np.clip(x, lo, hi)
+        return np.minimum(np.maximum(x, lo), hi)  # np.clip's Python wrapper costs ~5 us per call
     return lo if x < lo else hi if x > hi else x
 
 
