@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
+import re
 import signal
 import subprocess
 import sys
@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 
 from fault_helpers import (DomainClient, domain_of, fault_counters, read_text, signal_pid, stop_runner, wait_for,
                            wait_started)
-from graph_helpers import REPO, no_process_left, run_experiment, start_experiment
+from graph_helpers import REPO, no_process_left, start_experiment
 from hadamard_contact_ros.bag.reader import open_bag
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.bag_io import run_from_bag
@@ -110,7 +110,6 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     assert p.returncode == 0, stdout + stderr
     log = read_text(out / 'logs' / 'bilateral_controller.log')
     assert 'parameters accepted, applied at the next step' in log
-    import re
     found = re.findall(r'step (\d+): now running controller position_symmetric_dob \(kp 400, kv 60, '
                        r'force_limit 5\)', log)
     assert len(found) == 1, log[-2000:]
@@ -344,8 +343,11 @@ def test_lockstep_stalled_controller_names_the_missing_input(tmp_path):
     assert no_process_left(pids) == []
     run = run_from_bag(out / 'bag')
     assert 100 < run.steps < 30000
-    assert_equals_simulate(run, simulate(load_config(out / 'params.yaml',
-                                                     {'**': {'duration': run.steps * 1e-3}})))
+    # Up to where it stopped, the run is the one simulate gives (the controller may have been stopped
+    # between its publications of the last step, so that step is left out).
+    offline = simulate(load_config(out / 'params.yaml', {'**': {'duration': run.steps * 1e-3}}))
+    for name, g in run.arrays().items():
+        np.testing.assert_allclose(g[:-1], getattr(offline, name)[:-1], rtol=0, atol=1e-9, err_msg=name)
 
 
 # --- isolation ---------------------------------------------------------------------------------------------
@@ -363,8 +365,19 @@ def test_two_experiments_at_once_do_not_interfere(tmp_path):
     assert pa.returncode == 0 and pb.returncode == 0, (ra, rb)
     ja, jb = (json.loads((d / 'run.json').read_text()) for d in (a, b))
     assert ja['domain_id'] != jb['domain_id']
-    ran_at_once = ja['loop_wall_time_s'] > 0 and jb['loop_wall_time_s'] > 0
-    assert ran_at_once
+    # They did run at once: each graph's nodes were up while the other's plants were stepping.
+    def span(d, node, first, last):
+        """Wall times (from the ROS log lines) of the first line with ``first`` and the last with ``last``."""
+        stamps = re.findall(r'\[(\d+\.\d+)\] \[[^\]]+\]: (.*)', read_text(d / 'logs' / f'{node}.log'))
+        return (next(float(t) for t, msg in stamps if first in msg),
+                next(float(t) for t, msg in reversed(stamps) if last in msg))
+    for x, y in ((a, b), (b, a)):
+        loop0, loop1 = span(x, 'master_plant', 'starting:', 'finished at step')
+        up0, up1 = span(y, 'bilateral_controller', 'controller ', 'fault counters')
+        if loop0 < up1 and up0 < loop1:
+            break
+    else:
+        pytest.fail('the two runs did not overlap in time; nothing was tested')
     for d in (a, b):
         assert_equals_simulate(run_from_bag(d / 'bag'), simulate(load_config(d / 'params.yaml')))
     # Different controllers, so a crossed message would have shown as a mismatch above.
