@@ -353,9 +353,15 @@ def test_lockstep_stalled_controller_names_the_missing_input(tmp_path):
 # --- isolation ---------------------------------------------------------------------------------------------
 
 def test_two_experiments_at_once_do_not_interfere(tmp_path):
+    """Two runners at the same time: one plain, one over a delayed, jittery, lossy master-slave link (so
+    this also shows the controller node's channel equal to simulate's). Each bag equals its simulate."""
     a, b = tmp_path / 'a', tmp_path / 'b'
     pa = start_experiment(RUNNER, '--duration', '0.4', '--out', str(a))
-    pb = start_experiment(RUNNER, '--duration', '0.4', '--out', str(b), '--controller', 'position_symmetric')
+    pb = start_experiment(RUNNER, '--duration', '0.4', '--out', str(b),
+                          '--set', 'bilateral_controller.channel_delay_steps=20',
+                          '--set', 'bilateral_controller.channel_jitter_steps=3',
+                          '--set', 'bilateral_controller.channel_loss=0.1',
+                          '--set', 'bilateral_controller.channel_seed=5')
     try:
         ra = pa.communicate(timeout=240)
         rb = pb.communicate(timeout=240)
@@ -380,5 +386,7 @@ def test_two_experiments_at_once_do_not_interfere(tmp_path):
         pytest.fail('the two runs did not overlap in time; nothing was tested')
     for d in (a, b):
         assert_equals_simulate(run_from_bag(d / 'bag'), simulate(load_config(d / 'params.yaml')))
-    # Different controllers, so a crossed message would have shown as a mismatch above.
-    assert not np.allclose(run_from_bag(a / 'bag').f_h, run_from_bag(b / 'bag').f_h)
+    # Different runs, so a crossed message would have shown as a mismatch above.
+    ra, rb = run_from_bag(a / 'bag'), run_from_bag(b / 'bag')
+    assert not np.allclose(ra.cmd_m, rb.cmd_m)
+    assert 'delay 20 steps, jitter 3, loss 0.1, seed 5' in read_text(b / 'logs' / 'bilateral_controller.log')
