@@ -18,6 +18,7 @@ EXECUTABLES = {
     'simulate': 'hadamard_contact_ros.cli.simulate:main',
     'analyze': 'hadamard_contact_ros.cli.analyze:main',
     'bag_recorder': 'hadamard_contact_ros.bag.recorder_node:main',
+    'bag_player': 'hadamard_contact_ros.bag.player_node:main',
 }
 
 setup(

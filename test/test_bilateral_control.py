@@ -28,21 +28,25 @@ G = 600.0
 MV, BV = 0.5, 0.1
 
 
-def run_pair(pc, pm, ps, steps, external=None):
+def run_pair(pc, pm, ps, steps, external=None, report_applied=False):
     """Master and slave under ``controller.step`` and ``device.device_step``, no operator or wall unless
-    ``external(x_m, v_m, x_s, v_s) -> (f_m, f_s)`` gives the outside's forces (sampled at t_k, held)."""
+    ``external(x_m, v_m, x_s, v_s) -> (f_m, f_s)`` gives the outside's forces (sampled at t_k, held; also
+    passed as the force sensors' readings, used with ``force_sensing: sensor``). With ``report_applied``
+    the controller is given the forces the plants applied (their JointState effort), as the node does."""
     mm, ms = model_of(pm), model_of(ps)
     x_m, v_m, x_s, v_s = pm.initial_position, pm.initial_velocity, ps.initial_position, ps.initial_velocity
     cs = ctl.ControllerState()
     rows = []
     outs = []
+    a_m = a_s = 0.0
     for _ in range(steps):
         f_m, f_s = external(x_m, v_m, x_s, v_s) if external else (0.0, 0.0)
-        cs, o = ctl.step(pc, cs, x_m, v_m, x_s, v_s)
+        applied = (a_m, a_s) if report_applied else (None, None)
+        cs, o = ctl.step(pc, cs, x_m, v_m, x_s, v_s, f_m, f_s, *applied)
         rows.append((x_m, v_m, x_s, v_s, f_m, f_s))
         outs.append(o)
-        x_m, v_m, _ = device_step(mm, pm, x_m, v_m, o.force_master, f_m)
-        x_s, v_s, _ = device_step(ms, ps, x_s, v_s, o.force_slave, f_s)
+        x_m, v_m, a_m = device_step(mm, pm, x_m, v_m, o.force_master, f_m)
+        x_s, v_s, a_s = device_step(ms, ps, x_s, v_s, o.force_slave, f_s)
     r = np.array(rows)
     return {'x_m': r[:, 0], 'v_m': r[:, 1], 'x_s': r[:, 2], 'v_s': r[:, 3], 'f_m': r[:, 4], 'f_s': r[:, 5],
             'out': outs, 't': np.arange(steps) * pc.ts}
@@ -86,26 +90,29 @@ def test_difference_mode_check_discriminates_without_a_working_dob():
 
 # --- 5. sum mode on a spring-damper, eq. (17) ------------------------------------------------------------
 
-def observer_bandwidth_model(ke, be, g, jv=1.0, dv=0.2):
-    """F_vs_res / F_vs_cmd of the continuous loop with Q = g/(s+g) in both the DOB and the RFOB.
+def observer_bandwidth_model(ke, be, g, jv=1.0, dv=0.2, rfob=True):
+    """F_vs_res / F_vs_cmd of the continuous loop with Q = g/(s+g) in the DOB and (``rfob``) the RFOB.
 
-    Plant ``J_v s^2 X = F_v - Z X - D_v s X`` with ``Z = Be s + Ke``; DOB ``Q (Z + D_v s) X``; RFOB ``Q Z X``;
-    ``F_v = J_v (F_cmd - Q Z X - Bv s X)/Mv + Q (Z + D_v s) X``. Multiplying by ``s + g``:
+    Plant ``J_v s^2 X = F_v - Z X - D_v s X`` with ``Z = Be s + Ke``; DOB ``Q (Z + D_v s) X``; reaction
+    ``R = Q Z X`` (RFOB) or ``Z X`` (sensors); ``F_v = J_v (F_cmd - R - Bv s X)/Mv + Q (Z + D_v s) X``, so
+    ``J_v s^2 X = J_v (F_cmd - R - Bv s X)/Mv - (1 - Q)(Z + D_v s) X``. Multiplying by ``s + g``:
 
-        F_res/F_cmd = Z (J_v/Mv)(s + g) / [J_v s^2 (s + g) + (J_v/Mv)(g Z + Bv s (s + g)) + s (Z + D_v s)]
+        RFOB:    F_res/F_cmd = Z (J_v/Mv)(s+g) / [J_v s^2 (s+g) + (J_v/Mv)(g Z + Bv s (s+g)) + s (Z + D_v s)]
+        sensor:  F_res/F_cmd = Z (J_v/Mv)(s+g) / [J_v s^2 (s+g) + (J_v/Mv)(Z + Bv s)(s+g) + s (Z + D_v s)]
 
-    which tends to eq. (17), ``Z/(Mv s^2 + (Be + Bv) s + Ke)``, as g -> infinity.
+    Both tend to eq. (17), ``Z/(Mv s^2 + (Be + Bv) s + Ke)``, as g -> infinity.
     """
     s, sg, z = np.poly1d([1.0, 0.0]), np.poly1d([1.0, g]), np.poly1d([be, ke])
     num = z * (jv / MV) * sg
-    den = jv * s * s * sg + (jv / MV) * (g * z + BV * s * sg) + s * (z + dv * s)
+    reaction = g * z if rfob else z * sg
+    den = jv * s * s * sg + (jv / MV) * (reaction + BV * s * sg) + s * (z + dv * s)
     return num.coeffs, den.coeffs
 
 
-def run_sum_mode(ke, be, force, ts, duration):
+def run_sum_mode(ke, be, force, ts, duration, sensing='rfob'):
     def spring(x_m, v_m, x_s, v_s):  # Ke/2, Be/2 on each device: F_vs_res = Ke x_vs + Be v_vs
         return -(ke / 2) * x_m - (be / 2) * v_m, -(ke / 2) * x_s - (be / 2) * v_s
-    r = run_pair(controller(sum_force_command=force, ts=ts), plant(ts=ts), plant(ts=ts),
+    r = run_pair(controller(sum_force_command=force, ts=ts, force_sensing=sensing), plant(ts=ts), plant(ts=ts),
                  int(round(duration / ts)), spring)
     x_vs, v_vs = (r['x_m'] + r['x_s']) / 2.0, (r['v_m'] + r['v_s']) / 2.0
     f_res = ke * x_vs + be * v_vs
@@ -121,11 +128,12 @@ def test_sum_mode_force_response_follows_eq17(ke, be):
     Ts = 1 ms (24 % error); these softer environments have their poles at 14 and 28 rad/s.
 
     Tolerance: at Ts = 0.1 ms the loop equals the continuous model with Q(s) (next test), so the deviation
-    from eq. (17) is the observers' bandwidth. At Ts = 1 ms the sampling adds lag (the observers act on the
-    force of the previous period; actuator and environment forces are held over the period): the loop
-    matches the same model with an effective observer lag ``1/g + 2 Ts`` (measured: 0.1 % and 0.4 % of
-    the step). So F_res may deviate from eq. (17) by that model's deviation (computed here: 2.2 % and 4.4 %)
-    plus 1 % of the step.
+    from eq. (17) is the observers' bandwidth. At Ts = 1 ms sampling adds lag in the reaction path: the RFOB
+    at t_k sees the mean reaction over the previous period (half a sample late, test_observer's ramp), its
+    estimate is held over the next period, and the environment force is sampled and held; the loop matches
+    the same model with an effective RFOB lag ``1/g + 2 Ts`` (measured: 0.1 % and 0.4 % of the step; with
+    force sensors instead, the plain g model fits to 0.03 % and 0.3 %, see below). So F_res may deviate from
+    eq. (17) by that model's deviation (computed here: 2.2 % and 4.4 %) plus 1 % of the step.
     """
     force, ts = 1.0, 1e-3
     r, f_res = run_sum_mode(ke, be, force, ts, 1.5)
@@ -150,6 +158,19 @@ def test_sum_mode_fine_sampling_equals_observer_bandwidth_model():
     _, y17 = sig.step(([be, ke], [MV, be + BV, ke]), T=r['t'])
     assert np.max(np.abs(f_res - force * yq)) <= 0.004 * force  # measured 0.24 % (sampling, g Ts = 0.06)
     assert np.max(np.abs(f_res - force * y17)) <= (np.max(np.abs(yq - y17)) + 0.004) * force
+
+
+@pytest.mark.parametrize('ke,be', [(100.0, 5.0), (400.0, 20.0)])
+def test_sum_mode_with_force_sensors_follows_eq17_within_the_dob_bandwidth(ke, be):
+    """With ``force_sensing: sensor`` only the sum-mode DOB's Q(s) stands between the loop and eq. (17)."""
+    force, ts = 1.0, 1e-3
+    r, f_res = run_sum_mode(ke, be, force, ts, 1.5, sensing='sensor')
+    _, ys = sig.step(observer_bandwidth_model(ke, be, G, rfob=False), T=r['t'])
+    _, y17 = sig.step(([be, ke], [MV, be + BV, ke]), T=r['t'])
+    assert np.max(np.abs(f_res - force * ys)) <= 0.005 * force  # measured 0.03 % and 0.26 %
+    gap = np.max(np.abs(ys - y17))  # 1.0 % and 1.9 %: the DOB's bandwidth
+    assert np.max(np.abs(f_res - force * y17)) <= (gap + 0.005) * force
+    assert f_res[-1] == pytest.approx(force, rel=1e-3)
 
 
 # --- 8. saturation and anti-windup -----------------------------------------------------------------------
@@ -197,6 +218,39 @@ def test_saturation_check_discriminates_a_wound_up_observer():
     assert np.max(np.abs(x_vd)) > 1.01 * command or abs(x_vd[-1] - command) > 1e-6 * command
 
 
+def test_plant_saturation_reported_back_does_not_wind_up():
+    """The case above, with the plants' applied force reported (as the graph and simulate do): the plant's
+    own limit no longer winds the observers up; the step settles without overshoot."""
+    command, lim = 0.05, 2.0
+    r = run_pair(controller(difference_position_command=command, force_limit=1e6), plant(force_limit=lim),
+                 plant(force_limit=lim), 2000, report_applied=True)
+    x_vd = (r['x_m'] - r['x_s']) / 2.0
+    assert np.max(x_vd) <= 1.01 * command
+    assert x_vd[-1] == pytest.approx(command, rel=1e-6)
+    assert np.max(np.abs([o.disturbance_diff for o in r['out']])) < 0.2
+
+
+def test_saturation_flag_when_one_device_saturates():
+    # x_vd = 0.01 with a zero command: F_vd = J_vn Kp (0 - 0.01) = -9 N; F_vs_cmd = 4.5 N from rest:
+    # F_vs = J_vn F_cmd / Mv = 9 N. So F_m = (9 - 9)/2 = 0 and F_s = (9 + 9)/2 = 9 N, beyond a 5 N limit.
+    pc = controller(sum_force_command=4.5, force_limit=5.0)
+    state, o = ctl.step(pc, ctl.ControllerState(), 0.01, 0.0, -0.01, 0.0)
+    assert o.force_master == pytest.approx(0.0, abs=1e-12) and o.force_slave == 5.0
+    assert o.saturated
+    assert (state.applied_sum, state.applied_diff) == pytest.approx((5.0, -5.0))  # what the plants get
+    state, o = ctl.step(controller(sum_force_command=4.5, force_limit=10.0), ctl.ControllerState(), 0.01, 0.0,
+                        -0.01, 0.0)
+    assert not o.saturated and o.force_slave == pytest.approx(9.0)
+
+
+def test_position_symmetric_has_no_sum_mode_control():
+    pc = controller(controller='position_symmetric', sum_force_command=3.0)
+    state = ctl.ControllerState(z_dis_sum=2.0, z_ext_sum=1.0)
+    _, o = ctl.step(pc, state, 0.01, 0.3, 0.012, 0.2)
+    assert o.force_sum == 0.0 and o.accel_ref_sum == 0.0
+    assert o.force_master == pytest.approx(-o.force_slave)
+
+
 def test_controller_step_elementwise_on_arrays():
     pc = controller(difference_position_command=0.01, force_limit=5.0)
     rng = np.random.default_rng(3)
@@ -212,6 +266,20 @@ def test_controller_step_elementwise_on_arrays():
         for name in ('force_master', 'force_slave', 'disturbance_sum', 'external_sum', 'saturated'):
             assert getattr(out_arr, name)[i] == pytest.approx(getattr(out_i, name), rel=1e-12, abs=1e-12)
         assert new_arr.applied_sum[i] == pytest.approx(new_i.applied_sum, rel=1e-12, abs=1e-12)
+
+
+def test_device_saturates_and_stops_at_the_end_stops():
+    p = plant(force_limit=3.0, position_min=-0.01, position_max=0.01)
+    model = model_of(p)
+    x, v, applied = device_step(model, p, 0.0, 0.0, 50.0, 0.0)
+    assert applied == 3.0
+    assert (x, v) == pytest.approx(model.step(0.0, 0.0, 3.0))
+    x, v, applied = device_step(model, p, 0.0, 0.0, -50.0, 1.0)  # the external force is not limited
+    assert applied == -3.0 and (x, v) == pytest.approx(model.step(0.0, 0.0, -2.0))
+    x, v, _ = device_step(model, p, 0.0099, 2.0, 0.0, 0.0)  # runs into the upper stop
+    assert x == 0.01 and v == 0.0
+    x, v, _ = device_step(model, p, 0.01, -0.5, 0.0, 0.0)  # leaving the stop is allowed
+    assert x < 0.01 and v < 0.0
 
 
 # --- 6. wall and operator --------------------------------------------------------------------------------
@@ -236,6 +304,7 @@ def test_wall_never_pulls(x, v, ke, be, xw):
 
 def test_wall_table_one_force():
     p = from_mapping(WallParams, {})
+    assert wall_force(p, 0.02, 5.0) == 0.0  # at the surface: not penetrating yet
     assert wall_force(p, 0.021, 0.0) == pytest.approx(-4.0)
     assert wall_force(p, 0.021, 0.01) == pytest.approx(-5.5)
     assert wall_force(p, 0.021, -0.1) == 0.0
@@ -323,6 +392,10 @@ def test_default_experiment_contact_and_static_force(runs):
     assert abs(r.x_m[-1]) < 1e-4 and abs(r.x_s[-1]) < 1e-4
     for rr in rs.values():
         assert all(np.all(np.isfinite(v)) for v in rr.arrays().values())
+        # The effort of state k+1 is the command of step k as the plant applied it (limit 100 N).
+        np.testing.assert_array_equal(rr.applied_m[1:], np.clip(rr.cmd_m, -100.0, 100.0))
+        np.testing.assert_array_equal(rr.applied_s[1:], np.clip(rr.cmd_s, -100.0, 100.0))
+        assert rr.applied_m[0] == 0.0 and len(rr.t) == cfg.steps + 1 and len(rr.f_h) == cfg.steps
 
 
 def test_default_experiment_modal_beats_position_symmetric(runs):

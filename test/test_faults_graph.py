@@ -338,7 +338,7 @@ def test_lockstep_stalled_controller_names_the_missing_input(tmp_path):
     assert 'FAILED' in stderr and ('master_plant' in stderr or 'slave_plant' in stderr), stderr
     assert 'exit code 3' in stderr and 'waiting for /' in stderr and '_command' in stderr, stderr
     log = read_text(out / 'logs' / 'master_plant.log')
-    assert 'waiting for /master/effort_command; re-publishing the state' in log
+    assert re.search(r'step \d+: waiting [\d.]+ s for /master/effort_command', log), log[-1500:]
     assert 'stalled at step' in log and 'waiting for /master/effort_command' in log
     assert no_process_left(pids) == []
     run = run_from_bag(out / 'bag')

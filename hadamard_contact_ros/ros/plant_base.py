@@ -3,8 +3,9 @@
 Lockstep (default): publish the state of step ``k``, wait until every input of step ``k`` is in (a
 :class:`StepBarrier`), advance, repeat; after ``N = duration/Ts`` steps publish the last state, and exit 0.
 Before step 0 the plant waits until each input topic has a publisher and its state topic has
-``min_subscribers`` subscribers. While it waits it re-publishes its state every ``resend_period`` and logs
-which inputs of which step it waits for; after ``stall_timeout`` without progress it exits 3, naming them.
+``min_subscribers`` subscribers. While it waits it logs once a second which inputs of which step it waits for, and
+re-publishes its state when a new reader appears (a restarted node) or after ``resend_period``; after
+``stall_timeout`` without progress it exits 3, naming the missing inputs.
 Optional pacing (``real_time_factor > 0``) sleeps to the wall clock.
 
 Free-running: a wall-clock timer steps the plant every ``Ts / real_time_factor`` (1 if 0) with the latest
@@ -23,7 +24,9 @@ Subclasses give the inputs (name -> topic, type, parser), how to publish the sta
 
 from __future__ import annotations
 
+import json
 import time
+from array import array
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -36,9 +39,8 @@ from hadamard_contact_ros.lockstep.barrier import Offer, StepBarrier
 from hadamard_contact_ros.lockstep.params import LoopParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.diagnostics import Diagnostics, summary
-from hadamard_contact_ros.ros.messages import Rejected, step_of
+from hadamard_contact_ros.ros.messages import ClockWriter, Rejected, decoder, step_of
 from hadamard_contact_ros.ros.params import DeclaredParams
-from hadamard_contact_ros.ros.stamps import set_stamp
 from hadamard_contact_ros.ros.throttle import ThrottledLog
 
 EXIT_STALLED = 3
@@ -76,17 +78,23 @@ class SteppedPlantNode(Node):
         self.watchdog_steps = 0
         self._tripped: set[str] = set()
         self._arrived: dict[str, float] = {}
+        self.late_steps = 0
+        self._step_ns = array('q')
+        """Wall time (monotonic ns) at which each step was published, for the timing summary at the end."""
         self._latest: dict[str, tuple[int, Any]] = {}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._started = False
         self._t_start = time.monotonic()
         self._last_progress = time.monotonic()
         self._last_send = 0.0
+        self._last_wait_log = 0.0
+        self._readers = 0
         self._wall0 = 0.0
+        self._cpu0 = 0.0
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', qos.CLOCK) if lp.publish_clock else None
-        self._clock_msg = ClockMsg()
+        self._clock_writer: ClockWriter | None = None
         for name, spec in inputs.items():
-            self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP)
+            self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP, raw=True)
         self._gate_timer = self.create_timer(0.02, self._start_gate, clock=self._steady)
         self._watch_timer = None
         self.diagnostics = Diagnostics(self, self.counters)
@@ -102,6 +110,7 @@ class SteppedPlantNode(Node):
         """Subclasses call this once their model parameters are declared (before spinning)."""
         self.ts, self.ts_ns, self.steps = ts, int(round(ts * 1e9)), steps
         self._free_window = max(1, int(round(1.0 / ts)))
+        self._clock_writer = ClockWriter(self.ts_ns)
 
     # -- to be provided by subclasses -------------------------------------------------------------
     def publish_state(self, k: int) -> None:
@@ -121,8 +130,11 @@ class SteppedPlantNode(Node):
         return self.barrier.step
 
     def _make_cb(self, name: str, spec: Input):
-        def cb(msg) -> None:
+        decode = decoder(spec.msg_type)
+
+        def cb(data) -> None:
             try:
+                msg = decode(data)
                 k = step_of(msg, self.ts_ns)
                 value = spec.parse(msg)
             except Rejected as e:
@@ -178,7 +190,9 @@ class SteppedPlantNode(Node):
                 self.get_logger().info('waiting to start for ' + ', '.join(waiting))
             return
         self._gate_timer.cancel()
+        self._readers = self.count_subscribers(self.state_topic)
         self._started = True
+        self._cpu0 = time.process_time()
         self._wall0 = time.monotonic()
         self._last_progress = self._wall0
         self.get_logger().info(f'starting: {self.steps} steps of {self.ts:g} s ({lp.timing})')
@@ -192,10 +206,11 @@ class SteppedPlantNode(Node):
             self._finish()
 
     def _publish(self, k: int) -> None:
+        if k == len(self._step_ns):
+            self._step_ns.append(time.monotonic_ns())
         self.publish_state(k)
         if self.clock_pub is not None:
-            set_stamp(self._clock_msg.clock, k, self.ts_ns)
-            self.clock_pub.publish(self._clock_msg)
+            self.clock_pub.publish(self._clock_writer.fill(k))
         self._last_send = time.monotonic()
 
     def _do_step(self, values: dict[str, Any]) -> None:
@@ -217,38 +232,64 @@ class SteppedPlantNode(Node):
         self.get_logger().info(f'finished at step {self.step} (t = {self.step * self.ts:g} s); '
                                f'rejected inputs: {dict(self.rejects.counts) or 0}, late: {self.late_inputs}; '
                                f'fault counters: {summary(self.counters())}')
+        self.get_logger().info('timing ' + json.dumps(self.timing_summary()))
         if self._watch_timer is not None:
             self._watch_timer.cancel()
         self.done = True
+
+    def timing_summary(self) -> dict[str, Any]:
+        """Steps, wall time, steps/s and the wall-clock step period (median/p99/max, ms) so far."""
+        t = self._step_ns
+        out: dict[str, Any] = {'steps': len(t) - 1, 'late_inputs': self.late_inputs, 'late_steps': self.late_steps,
+                               'cpu_s': time.process_time() - self._cpu0}
+        if len(t) >= 2:
+            import numpy as np
+            d = np.diff(np.frombuffer(t, dtype=np.int64)) / 1e6
+            wall = (t[-1] - t[0]) / 1e9
+            out.update(wall_s=wall, steps_per_s=(len(t) - 1) / wall if wall > 0 else None,
+                       period_ms={'median': float(np.median(d)), 'p99': float(np.percentile(d, 99)),
+                                  'max': float(d.max()), 'min': float(d.min())})
+        return out
 
     def _watch(self) -> None:
         if self.done:
             return
         lp = self.loop.value
         now = time.monotonic()
-        if lp.stall_timeout > 0 and now - self._last_progress > lp.stall_timeout:
+        waited = now - self._last_progress
+        if lp.stall_timeout > 0 and waited > lp.stall_timeout:
             self.get_logger().error(f'stalled at step {self.step} for {lp.stall_timeout:g} s, waiting for '
                                     + ', '.join(self.inputs[n].topic for n in self.barrier.missing()))
             self.exit_code, self.done = EXIT_STALLED, True
             return
-        if now - self._last_send > lp.resend_period:
-            self.get_logger().warning(f'step {self.step}: waiting for '
-                                      + ', '.join(self.inputs[n].topic for n in self.barrier.missing())
-                                      + '; re-publishing the state')
+        if waited > 1.0 and now - self._last_wait_log > 1.0:
+            self._last_wait_log = now
+            self.get_logger().warning(f'step {self.step}: waiting {waited:.1f} s for '
+                                      + ', '.join(self.inputs[n].topic for n in self.barrier.missing()))
+        # Reliable, transient-local QoS delivers the state to every matched reader, late ones included, so
+        # a re-publish is only needed for a reader that appeared since (a restarted node) or as a last resort.
+        readers = self.count_subscribers(self.state_topic)
+        if readers > self._readers or now - self._last_send > lp.resend_period:
+            self.get_logger().warning(f'step {self.step}: re-publishing the state '
+                                      f'({readers} readers of {self.state_topic}, {self._readers} before)')
             self._publish(self.step)
+        self._readers = readers
 
     def _free_tick(self) -> None:
         if self.done:
             return
         values = {}
         timeout = self.loop.value.command_timeout
+        late = False
         for name, spec in self.inputs.items():
             latest = self._latest.get(name)
             if latest is None or latest[0] != self.step:
                 self.late_inputs += 1
+                late = True
             values[name] = latest[1] if latest is not None else self.hold_value(name)
             if spec.safe is not None and timeout > 0.0:
                 self._watchdog(name, spec, latest, timeout, values)
+        self.late_steps += late
         self.advance(values)
         self.barrier.advance()
         self._publish(self.step)

@@ -23,7 +23,7 @@ from hadamard_contact_ros.lockstep.barrier import Offer, Responder
 from hadamard_contact_ros.lockstep.params import ResponderParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.diagnostics import Diagnostics, summary
-from hadamard_contact_ros.ros.messages import Rejected, step_of
+from hadamard_contact_ros.ros.messages import Rejected, decoder, step_of
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.plant_base import Input
 from hadamard_contact_ros.ros.throttle import ThrottledLog
@@ -55,7 +55,7 @@ class ResponderNode(Node):
         self.responder = Responder(inputs, compute, stateful=stateful, cache=tp.answer_cache, last_step=last,
                                    sequential=True)
         for name, spec in inputs.items():
-            self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP)
+            self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP, raw=True)
         self.diagnostics = Diagnostics(self, self.counters)
 
     def counters(self) -> dict[str, int]:
@@ -71,9 +71,11 @@ class ResponderNode(Node):
 
     def _make_cb(self, name: str, spec: Input):
         free = self.timing.value.timing == 'free_running'
+        decode = decoder(spec.msg_type)
 
-        def cb(msg) -> None:
+        def cb(data) -> None:
             try:
+                msg = decode(data)
                 k = step_of(msg, self.ts_ns)
                 value = spec.parse(msg)
             except Rejected as e:
