@@ -67,7 +67,15 @@ def fault_counters(log: Path) -> dict[str, int]:
     return {k: int(v) for k, v in (kv.split('=') for kv in found[-1].split())}
 
 
-def signal_pid(pid: int, sig: int) -> None:
+def signal_pid(pid: int, sig: int, expect: str = '__node:=') -> None:
+    """Signal ``pid`` if it is still the node we started (its command line names ``expect``), never a
+    process that took the id over after ours ended."""
+    try:
+        cmdline = Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace')
+    except OSError:
+        return
+    if expect not in cmdline:
+        return
     try:
         os.kill(pid, sig)
     except ProcessLookupError:

@@ -205,7 +205,8 @@ def malformed(draw, name: str, k_now: int):
     value = draw(st.floats(-10, 10))
     if corruption == 'bytes':  # truncated or random CDR
         good = serialize_message(valid(INPUTS[name][topic], k_now))
-        junk = draw(st.one_of(st.binary(max_size=64), st.integers(0, len(good) - 1).map(lambda n: good[:n])))
+        # (cut at least 8 bytes: the last up to 4 can be CDR padding, without which the message is whole)
+        junk = draw(st.one_of(st.binary(max_size=64), st.integers(0, len(good) - 9).map(lambda n: good[:n])))
         return topic, junk, corruption
     if kind == 'wr':
         m = wrench(k, value, offset)

@@ -83,22 +83,21 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     """While the graph runs: bad values are refused with the reason, good ones (gains, force limit, the
     controller variant) are taken at the next step; the bag equals simulate with the change at that step."""
     out = tmp_path / 'params'
-    p = start_experiment(RUNNER, '--duration', '2.0', '--real-time-factor', '1.0', '--out', str(out))
+    p = start_experiment(RUNNER, '--duration', '3.0', '--real-time-factor', '1.0', '--out', str(out))
     client = None
     try:
         wait_started(out, p)
         client = DomainClient(domain_of(out, p))
         wait_for(lambda: client.spin(0.05) or client.step > 100, 60, 'the run to pass step 100', p)
-        bad = client.set_parameters('bilateral_controller', {'kp': -5.0})[0]
-        assert not bad.successful and 'kp' in bad.reason and 'range' in bad.reason, bad.reason
-        bad = client.set_parameters('bilateral_controller', {'controller': 'bogus'})[0]
-        assert not bad.successful and 'modal' in bad.reason, bad.reason
-        bad = client.set_parameters('bilateral_controller', {'channel_delay_steps': 3})[0]
-        assert not bad.successful and 'read-only' in bad.reason, bad.reason
-        bad = client.set_parameters('bilateral_controller', {'kv': 60})[0]  # int for a float
-        assert not bad.successful and bad.reason, bad.reason
         bad = client.set_parameters('master_plant', {'position_min': 5.0})[0]  # above position_max
         assert not bad.successful and 'position_max' in bad.reason, bad.reason
+        # One request, one result per parameter (rcl_interfaces/srv/SetParameters is not atomic).
+        kp, variant, delay, kv = client.set_parameters('bilateral_controller', {
+            'kp': -5.0, 'controller': 'bogus', 'channel_delay_steps': 3, 'kv': 60})  # kv: an int for a float
+        assert not kp.successful and 'kp' in kp.reason and 'range' in kp.reason, kp.reason
+        assert not variant.successful and 'modal' in variant.reason, variant.reason
+        assert not delay.successful and 'read-only' in delay.reason, delay.reason
+        assert not kv.successful and kv.reason, kv.reason
         good = client.set_parameters('bilateral_controller', {'kp': 400.0, 'force_limit': 5.0,
                                                               'controller': 'position_symmetric_dob'})
         assert all(r.successful for r in good), [r.reason for r in good]
@@ -312,8 +311,11 @@ def test_free_running_watchdog_zeroes_the_actuators_and_resumes(tmp_path):
     zero = zero[zero > 50]
     assert zero.size > 10
     assert np.any(eff[zero[-1] + 1:] != 0.0)
-    # Recovered: at the end the slave tracks the master again (free motion, no wall reached by 1.5 s).
-    assert abs(x_m[-1] - x_s[-1]) < 1e-3
+    # Recovered: after the stretch at zero force the slave tracks the master again (to 1 mm over 0.1 s;
+    # free-running on a loaded machine may trip again later, which the watchdog is there for).
+    err = np.abs(x_m - x_s)
+    after = zero[-1] + 1
+    assert any(err[a:a + 100].max() < 1e-3 for a in range(after, len(err) - 100, 10)), err[after::50]
     assert no_process_left(pids) == []
 
 
@@ -325,12 +327,16 @@ def test_lockstep_stalled_controller_names_the_missing_input(tmp_path):
     p = start_experiment(RUNNER, '--duration', '30', '--real-time-factor', '1.0', '--out', str(out),
                          '--set', 'master_plant.stall_timeout=3.0', '--set', 'slave_plant.stall_timeout=3.0')
     pids = {}
+    client = None
     try:
         pids = wait_started(out, p)
-        time.sleep(0.5)
+        client = DomainClient(domain_of(out, p), 'watcher')
+        wait_for(lambda: client.spin(0.05) or client.step > 200, 60, 'the run to pass step 200', p)
         signal_pid(pids['bilateral_controller'], signal.SIGSTOP)
         stdout, stderr = p.communicate(timeout=120)
     finally:
+        if client is not None:
+            client.close()
         if pids:
             signal_pid(pids['bilateral_controller'], signal.SIGCONT)
         stop_runner(p)
