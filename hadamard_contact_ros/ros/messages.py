@@ -46,6 +46,8 @@ def decoder(msg_type: type):
                 raise ValueError(str(e)) from None
 
     def checked(data):
+        if not isinstance(data, (bytes, bytearray, memoryview)):
+            return data  # a message object already (a callback called in-process, as in the tests)
         try:
             return decode(data)
         except ValueError as e:

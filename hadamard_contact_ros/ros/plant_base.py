@@ -74,13 +74,13 @@ class SteppedPlantNode(Node):
         self.rejects = ThrottledLog(self.get_logger())
         self.barrier = StepBarrier(inputs)
         self.late_inputs = 0
+        self.late_steps = 0
+        self._step_ns = array('q')
+        """Wall time (monotonic ns) at which each step was published, for the timing summary at the end."""
         self.watchdog_trips = 0
         self.watchdog_steps = 0
         self._tripped: set[str] = set()
         self._arrived: dict[str, float] = {}
-        self.late_steps = 0
-        self._step_ns = array('q')
-        """Wall time (monotonic ns) at which each step was published, for the timing summary at the end."""
         self._latest: dict[str, tuple[int, Any]] = {}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._started = False
@@ -109,8 +109,8 @@ class SteppedPlantNode(Node):
     def set_time_grid(self, ts: float, steps: int) -> None:
         """Subclasses call this once their model parameters are declared (before spinning)."""
         self.ts, self.ts_ns, self.steps = ts, int(round(ts * 1e9)), steps
-        self._free_window = max(1, int(round(1.0 / ts)))
         self._clock_writer = ClockWriter(self.ts_ns)
+        self._free_window = max(1, int(round(1.0 / ts)))
 
     # -- to be provided by subclasses -------------------------------------------------------------
     def publish_state(self, k: int) -> None:
@@ -279,8 +279,8 @@ class SteppedPlantNode(Node):
         if self.done:
             return
         values = {}
-        timeout = self.loop.value.command_timeout
         late = False
+        timeout = self.loop.value.command_timeout
         for name, spec in self.inputs.items():
             latest = self._latest.get(name)
             if latest is None or latest[0] != self.step:

@@ -8,14 +8,15 @@
   line on stderr naming the parameter and the range.
 * A node ends the process by setting ``done`` (and ``exit_code``); SIGINT/SIGTERM end it with code 0.
   Before exit, each publisher waits (bounded) until its reliable samples are acknowledged, so a plant's
-  last state is delivered before the process goes.
+  last states reach every reader, the recorder included, before the process goes.
 * A factory that raises :class:`StartupError` (e.g. a bag that cannot be opened) ends the process with
   its ``exit_code`` (default 1) and its message as one line on stderr, like a parameter error.
 * ``extra``: a function adding the node's own CLI options (before ``--ros-args``) to the parser; then each
   factory is called with the parsed :class:`argparse.Namespace`.
-* ``drain_on_signal``: SIGINT/SIGTERM do not shut rclpy down at once; the executor keeps spinning until
-  every node that has a ``drained()`` method returns True (bounded by ``drain_timeout``), so a recorder
-  takes the messages already queued for it before closing. A second signal stops at once.
+* ``drain_on_signal`` (default): SIGINT/SIGTERM do not shut rclpy down at once; the executor keeps spinning
+  until every node that has a ``drained()`` method returns True (bounded by ``drain_timeout``), so a
+  recorder takes the messages already queued for it before closing, and every publisher can still wait
+  for its acknowledgements (:data:`ACK_TIMEOUT`) with the context alive. A second signal stops at once.
 """
 
 from __future__ import annotations
@@ -36,6 +37,13 @@ from rclpy.utilities import remove_ros_args
 from hadamard_contact_ros.params.errors import ParameterError
 
 NodeFactory = Callable[..., Node]
+
+
+ACK_TIMEOUT = 5.0
+"""Seconds a publisher may wait on the way out for its reliable samples to be acknowledged. A sample a busy
+reader's shared-memory port dropped is repaired at the writer's next heartbeat (every 3 s in Fast DDS), so
+anything shorter can lose the tail of a run for a recorder that fell behind (measured: a recorder got 103 of
+601 states with a 1 s wait, all of them with this one)."""
 
 
 class StartupError(Exception):
@@ -114,7 +122,7 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
         if rclpy.ok():
             for pub in list(n.publishers):
                 try:
-                    pub.wait_for_all_acked(Duration(seconds=1.0))
+                    pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
                 except Exception:  # noqa: BLE001 - best effort on the way out
                     pass
     try:
@@ -138,7 +146,7 @@ def _drain(executor, nodes: Sequence[Node], latch: _SignalLatch, timeout: float)
 
 
 def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, prog: str | None = None,
-        extra: Callable[[argparse.ArgumentParser], None] | None = None, drain_on_signal: bool = False) -> int:
+        extra: Callable[[argparse.ArgumentParser], None] | None = None, drain_on_signal: bool = True) -> int:
     """Create the nodes from ``factories`` in one process and spin them; see the module doc."""
     argv = list(sys.argv if argv is None else argv)
     prog = prog or os.path.basename(argv[0] if argv else 'node')
@@ -171,7 +179,7 @@ def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, pro
 
 
 def main_of(factory: NodeFactory, extra: Callable[[argparse.ArgumentParser], None] | None = None,
-            drain_on_signal: bool = False, prog: str | None = None) -> Callable[[], None]:
+            drain_on_signal: bool = True, prog: str | None = None) -> Callable[[], None]:
     """A console-script entry point for one node (see :func:`run` for ``extra`` and ``drain_on_signal``;
     ``prog`` names the program in messages, also when run as ``python -m``)."""
     def main() -> None:
