@@ -3,8 +3,9 @@ validation against random values (issue 6, "Bad input"), with the real rclpy nod
 
 The nodes are built in this process (one rclpy context in a leased ROS domain, localhost discovery) and
 their (raw) subscription callbacks are called directly with the CDR bytes of each message, so it meets
-exactly the code path it would meet from DDS, decoder included. Invariants: nothing raises; a malformed message changes nothing but the node's rejection
-counter (by exactly one); whatever arrives, every number the node holds stays finite.
+exactly the code path it would meet from DDS, decoder included. Invariants: nothing raises; a malformed
+message changes nothing but the node's rejection counter (by exactly one); whatever arrives, every number
+the node holds stays finite.
 """
 
 from __future__ import annotations
@@ -121,7 +122,8 @@ def wrench(k: int, fx: float, offset_ns: int = 0) -> WrenchStamped:
 INPUTS = {
     'master_plant': {T.MASTER_COMMAND: ('js', T.MASTER_JOINT, 'e'), T.MASTER_FORCE: ('wr', None, '')},
     'slave_plant': {T.SLAVE_COMMAND: ('js', T.SLAVE_JOINT, 'e'), T.SLAVE_FORCE: ('wr', None, '')},
-    'bilateral_controller': {T.MASTER_STATE: ('js', T.MASTER_JOINT, 'pve'), T.SLAVE_STATE: ('js', T.SLAVE_JOINT, 'pve')},
+    'bilateral_controller': {T.MASTER_STATE: ('js', T.MASTER_JOINT, 'pve'),
+                             T.SLAVE_STATE: ('js', T.SLAVE_JOINT, 'pve')},
     'operator': {T.MASTER_STATE: ('js', T.MASTER_JOINT, 'pv')},
     'environment': {T.SLAVE_STATE: ('js', T.SLAVE_JOINT, 'pv')},
 }

@@ -129,9 +129,9 @@ def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: b
     non-finite or implausible values) are left out and counted in ``report['malformed']``. Two different
     messages with the same stamp on a topic raise :class:`BagError` (two runs in one bag?), or with
     ``conflicts='first'`` the first recorded is kept and the others counted in ``report['conflicts']``
-    (a foreign publisher on the graph's topics: only DDS security keeps it out). ``hold`` is for free-running bags, where a step may have no answer (the
-    plants held the previous one): every step with both states counts, and an answer missing at a step is
-    the previous one (0 before the first).
+    (a foreign publisher on the graph's topics: only DDS security keeps it out). ``hold`` is for
+    free-running bags, where a step may have no answer (the plants held the previous one): every step with
+    both states counts, and an answer missing at a step is the previous one (0 before the first).
 
     ``ts`` defaults to the spacing of the master's state stamps. A run that ended early (a node died) gives
     shorter arrays: states up to the last step recorded on both plants, the rest up to one step less.
