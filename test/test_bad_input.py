@@ -2,9 +2,10 @@
 validation against random values (issue 6, "Bad input"), with the real rclpy nodes and message objects.
 
 The nodes are built in this process (one rclpy context in a leased ROS domain, localhost discovery) and
-their subscription callbacks are called directly, so each message meets exactly the code path it would
-meet from DDS. Invariants: nothing raises; a malformed message changes nothing but the node's rejection
-counter (by exactly one); whatever arrives, every number the node holds stays finite.
+their (raw) subscription callbacks are called directly with the CDR bytes of each message, so it meets
+exactly the code path it would meet from DDS, decoder included. Invariants: nothing raises; a malformed
+message changes nothing but the node's rejection counter (by exactly one); whatever arrives, every number
+the node holds stays finite.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from hadamard_contact_ros.ros.throttle import ThrottledLog
 
 rclpy = pytest.importorskip('rclpy')
 from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
 
 TS_NS = 1_000_000
 CACHE = 4
@@ -78,8 +80,18 @@ def nodes():
     lease.release()
 
 
-def _subs(node) -> dict[str, object]:
-    return {s.topic_name: s for s in node.subscriptions}
+class _Feed:
+    """Calls a raw subscription's callback with the serialized message, as the executor would."""
+
+    def __init__(self, sub) -> None:
+        self._sub = sub
+
+    def callback(self, msg) -> None:
+        self._sub.callback(msg if isinstance(msg, bytes) else serialize_message(msg))
+
+
+def _subs(node) -> dict[str, _Feed]:
+    return {s.topic_name: _Feed(s) for s in node.subscriptions}
 
 
 # --- building messages -----------------------------------------------------------------------------------
@@ -110,7 +122,8 @@ def wrench(k: int, fx: float, offset_ns: int = 0) -> WrenchStamped:
 INPUTS = {
     'master_plant': {T.MASTER_COMMAND: ('js', T.MASTER_JOINT, 'e'), T.MASTER_FORCE: ('wr', None, '')},
     'slave_plant': {T.SLAVE_COMMAND: ('js', T.SLAVE_JOINT, 'e'), T.SLAVE_FORCE: ('wr', None, '')},
-    'bilateral_controller': {T.MASTER_STATE: ('js', T.MASTER_JOINT, 'pve'), T.SLAVE_STATE: ('js', T.SLAVE_JOINT, 'pve')},
+    'bilateral_controller': {T.MASTER_STATE: ('js', T.MASTER_JOINT, 'pve'),
+                             T.SLAVE_STATE: ('js', T.SLAVE_JOINT, 'pve')},
     'operator': {T.MASTER_STATE: ('js', T.MASTER_JOINT, 'pv')},
     'environment': {T.SLAVE_STATE: ('js', T.SLAVE_JOINT, 'pv')},
 }
@@ -172,7 +185,7 @@ def running(nodes):
 
 
 BAD_VALUES = st.sampled_from([math.nan, math.inf, -math.inf, 1e300, -2 * PLAUSIBLE])
-CORRUPTIONS = ('value', 'length', 'name', 'off_grid', 'past', 'future', 'beyond_run', 'torque')
+CORRUPTIONS = ('value', 'length', 'name', 'off_grid', 'past', 'future', 'beyond_run', 'torque', 'bytes')
 
 
 @st.composite
@@ -192,6 +205,11 @@ def malformed(draw, name: str, k_now: int):
     elif corruption == 'beyond_run':
         k = draw(st.integers(3001, 2**31 - 1))
     value = draw(st.floats(-10, 10))
+    if corruption == 'bytes':  # truncated or random CDR
+        good = serialize_message(valid(INPUTS[name][topic], k_now))
+        # (cut at least 8 bytes: the last up to 4 can be CDR padding, without which the message is whole)
+        junk = draw(st.one_of(st.binary(max_size=64), st.integers(0, len(good) - 9).map(lambda n: good[:n])))
+        return topic, junk, corruption
     if kind == 'wr':
         m = wrench(k, value, offset)
         if corruption == 'value':
@@ -240,7 +258,7 @@ def test_malformed_messages_are_refused_counted_and_change_nothing(running, name
         seen.add(corruption)
 
     check()
-    assert seen >= {'value', 'length', 'name', 'off_grid', 'past', 'future', 'beyond_run'}
+    assert seen >= {'value', 'length', 'name', 'off_grid', 'past', 'future', 'beyond_run', 'bytes'}
     # ... and the node still works: a valid step goes through.
     k = expected_step(name, node)
     step_node(name, node, k)
