@@ -54,7 +54,8 @@ fi
 [ $want_test = 1 ] && reqs+=("-r" "$repo/requirements-test.txt")
 echo "setup_env: installing into $venv ..." >&2
 # (grep drops the "Location ... is ignored" noise some pip configurations print for every package)
-quiet() { "$@" 2>&1 | grep -v "^WARNING: Location '" >&2; return "${PIPESTATUS[0]}"; }
+# (grep exits 1 when pip printed nothing, as -q does when all is installed: that is not a failure)
+quiet() { local rc=0; "$@" 2>&1 | { grep -v "^WARNING: Location '" >&2 || true; } || rc=$?; return $rc; }
 quiet "${pip[@]}" "${reqs[@]}"
 quiet "${pip[@]}" --no-deps -e "$repo"
 "$venv/bin/python" -c 'import rclpy, rosbags, numpy, scipy, matplotlib' >&2
