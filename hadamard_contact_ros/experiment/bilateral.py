@@ -17,9 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -28,16 +26,14 @@ import yaml
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, NODES, load_config, parse_overrides
 from hadamard_contact_ros.cli.simulate import controllers_arg, default_out
-from hadamard_contact_ros.experiment.domain import DomainLease
+from hadamard_contact_ros.experiment import runner
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.experiment.graph import NodeSpec
-from hadamard_contact_ros.experiment.supervisor import Supervisor
-from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.yaml_file import load_params_file
 
 PLANTS = ('master_plant', 'slave_plant')
 RESPONDERS = ('bilateral_controller', 'operator', 'environment')
-RECORDER = 'bag_recorder'
+RECORDER = runner.RECORDER
 EXECUTABLES = {'master_plant': 'master_plant', 'slave_plant': 'slave_plant', 'operator': 'operator',
                'environment': 'environment', 'bilateral_controller': 'bilateral_controller'}
 
@@ -62,10 +58,8 @@ def effective_params(config: Path, sets: list[str], all_in_one: bool) -> dict[st
 def recorder_spec(bag: Path, storage: str) -> NodeSpec:
     """The recorder: every topic of the graph; ready once it is matched to the answering nodes' outputs
     (the plants' states follow when the plants start; transient-local QoS covers their first samples)."""
-    return NodeSpec(RECORDER, 'bag_recorder', params={
-        'use_sim_time': True, 'output_dir': str(bag.parent), 'bag_name': bag.name, 'storage': storage,
-        'topics': list(T.TYPES), 'ready_timeout': 60.0,
-        'wait_for_topics': [t for t in T.TYPES if t not in (T.MASTER_STATE, T.SLAVE_STATE, T.CLOCK_TOPIC)]})
+    return runner.recorder_spec(bag, storage, list(T.TYPES),
+                                [t for t in T.TYPES if t not in (T.MASTER_STATE, T.SLAVE_STATE, T.CLOCK_TOPIC)])
 
 
 def graph_specs(params_file: Path, all_in_one: bool, executor: str) -> list[NodeSpec]:
@@ -87,70 +81,15 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
         raise ExperimentError(f'{bag} exists already; choose another --out')
     params_file = out / 'params.yaml'
     params_file.write_text(yaml.safe_dump(effective_params(config, sets, all_in_one), sort_keys=False))
-    finishing = ('bilateral_graph',) if all_in_one else PLANTS
-    with DomainLease() as lease:
-        sup = Supervisor(out / 'logs', lease.env())
-        # For tools that join the run while it goes (parameter clients, fault injection in tests).
-        (out / 'logs' / 'domain_id').write_text(f'{lease.domain_id}\n')
-        specs = graph_specs(params_file, all_in_one, executor)
-        t_start = time.monotonic()
-        try:
-            sup.start(RECORDER, recorder_spec(bag, storage).argv())
-            for s in specs:
-                if s.name not in PLANTS and not all_in_one:
-                    sup.start(s.name, s.argv())
-            if not all_in_one:
-                sup.wait_for_line(RECORDER, 'recording', timeout=60.0)
-            for s in specs:
-                if s.name in PLANTS or all_in_one:
-                    sup.start(s.name, s.argv())
-            t_loop = time.monotonic()
-            _watch(sup, finishing, timeout)
-            t_done = time.monotonic()
-        except BaseException:
-            sup.stop([n for n in sup.procs if n != RECORDER])
-            sup.stop([RECORDER], grace=10.0)
-            raise
-        codes = sup.stop([n for n in sup.procs if n not in finishing and n != RECORDER])
-        rec = sup.stop([RECORDER], grace=20.0)
-        if rec[RECORDER] != 0:
-            raise ExperimentError(f'{RECORDER} exited with code {rec[RECORDER]} while closing the bag; log '
-                                  f'{sup.procs[RECORDER].log}:\n{sup.procs[RECORDER].log_tail()}')
-        bad = {n: c for n, c in codes.items() if c not in (0, -signal.SIGINT)}
-        if bad:
-            raise ExperimentError('nodes did not stop cleanly on SIGINT: ' +
-                                  ', '.join(f'{n} (exit {c}, log {sup.procs[n].log})' for n, c in bad.items()))
-        loop = t_done - t_loop
-        summary = {'controller': controller, 'domain_id': lease.domain_id, 'steps': cfg.steps,
-                   'loop_wall_time_s': loop, 'total_wall_time_s': t_done - t_start,
-                   'steps_per_second': cfg.steps / loop, 'real_time_factor': cfg.steps * cfg.master.ts / loop,
-                   'all_in_one': all_in_one, 'executor': executor, 'storage': storage,
-                   'commands': {n: p.argv for n, p in sup.procs.items()}}
-    return summary
-
-
-def _watch(sup: Supervisor, finishing: tuple[str, ...], timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while True:
-        failed = sup.failed()
-        if failed:
-            p = failed[0]
-            raise ExperimentError(f'node {p.name} failed (exit code {p.poll()}); log {p.log}:\n{p.log_tail()}')
-        early = [p for p in sup.exited() if p.name not in finishing]
-        if early:
-            p = early[0]
-            raise ExperimentError(f'node {p.name} exited (code {p.poll()}) before the run ended; log {p.log}')
-        if all(sup.procs[n].poll() == 0 for n in finishing):
-            return
-        if time.monotonic() > deadline:
-            raise ExperimentError(f'the run did not finish within {timeout:g} s; still running: ' +
-                                  ', '.join(n for n in finishing if sup.procs[n].poll() is None) +
-                                  f'; logs in {sup.logs}')
-        time.sleep(0.05)
-
-
-def _raise_interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
+    specs = graph_specs(params_file, all_in_one, executor)
+    answering = [s for s in specs if s.name not in PLANTS and not all_in_one]
+    finishing = [s for s in specs if s.name in PLANTS or all_in_one]
+    ran = runner.run_processes(runner.Graph(recorder_spec(bag, storage), answering, finishing), out, timeout)
+    loop = ran['loop_wall_time_s']
+    return {'controller': controller, 'domain_id': ran['domain_id'], 'steps': cfg.steps,
+            'loop_wall_time_s': loop, 'total_wall_time_s': ran['total_wall_time_s'],
+            'steps_per_second': cfg.steps / loop, 'real_time_factor': cfg.steps * cfg.master.ts / loop,
+            'all_in_one': all_in_one, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -170,7 +109,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE')
     ap.add_argument('--timeout', type=float, default=600.0, help='wall seconds allowed per run')
     a = ap.parse_args(argv)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
+    runner.cli_main('bilateral', lambda: _run(a))
+
+
+def _run(a: argparse.Namespace) -> int | None:
     sets = list(a.set)
     if a.duration is not None:
         sets.append(f'**.duration={a.duration!r}')
@@ -182,44 +124,35 @@ def main(argv: list[str] | None = None) -> None:
     if a.timing is not None:
         sets += [f'{n}.timing={a.timing}' for n in RESPONDERS]
     out = a.out or default_out('-'.join(a.controller) + ('-offline' if a.offline else ''))
-    try:
-        load_config(a.config, parse_overrides(sets))  # fail fast on a bad value, before any process starts
-        if a.offline:
-            from hadamard_contact_ros.cli.simulate import run_bilateral
-            sys.exit(run_bilateral(a.config, a.controller, sets, out, a.storage, True))
-        from hadamard_contact_ros.bilateral.bag_io import run_from_bag
-        from hadamard_contact_ros.bilateral.report import report_comparison, report_run
-        runs, metrics = {}, {}
-        for name in a.controller:
-            where = out if len(a.controller) == 1 else out / name
-            print(f'bilateral: running {name} graph -> {where}', flush=True)
-            summary = run_graph(a.config, name, sets, where, a.storage, a.all_in_one, a.executor, a.timeout)
-            (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
-            seen: dict[str, int] = {}
-            run = run_from_bag(where / 'bag', hold=a.timing == 'free_running', conflicts='first', report=seen)
-            if seen['malformed'] or seen['conflicts']:
-                print(f'bilateral: warning: the bag holds {seen["malformed"]} malformed messages (left out) and '
-                      f'{seen["conflicts"]} that contradict an earlier one for the same step (the first kept): '
-                      f'something else published on the graph\'s topics', file=sys.stderr, flush=True)
-            cfg = load_config(a.config, parse_overrides(sets))
-            m = report_run(run, where, name, cfg.wall.position if cfg.wall.enabled else None,
-                           {'source': 'graph', 'steps_per_second': summary['steps_per_second'],
-                            'real_time_factor': summary['real_time_factor']})
-            runs[name], metrics[name] = run, m
-            print(f'bilateral: {name}: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} steps/s '
-                  f'(real-time factor {summary["real_time_factor"]:.2f}); bag {where / "bag"}', flush=True)
-        if len(a.controller) > 1:
-            report_comparison(runs, metrics, out)
-        print(f'bilateral: wrote {out}')
-    except KeyboardInterrupt:
-        print('bilateral: interrupted; every node was stopped', file=sys.stderr)
-        sys.exit(130)
-    except ParameterError as e:
-        print(f'bilateral: parameter error: {e}', file=sys.stderr)
-        sys.exit(2)
-    except ExperimentError as e:
-        print(f'bilateral: FAILED: {e}', file=sys.stderr)
-        sys.exit(1)
+    load_config(a.config, parse_overrides(sets))  # fail fast on a bad value, before any process starts
+    if a.offline:
+        from hadamard_contact_ros.cli.simulate import run_bilateral
+        return run_bilateral(a.config, a.controller, sets, out, a.storage, True)
+    from hadamard_contact_ros.bilateral.bag_io import run_from_bag
+    from hadamard_contact_ros.bilateral.report import report_comparison, report_run
+    runs, metrics = {}, {}
+    for name in a.controller:
+        where = out if len(a.controller) == 1 else out / name
+        print(f'bilateral: running {name} graph -> {where}', flush=True)
+        summary = run_graph(a.config, name, sets, where, a.storage, a.all_in_one, a.executor, a.timeout)
+        (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
+        seen: dict[str, int] = {}
+        run = run_from_bag(where / 'bag', hold=a.timing == 'free_running', conflicts='first', report=seen)
+        if seen['malformed'] or seen['conflicts']:
+            print(f'bilateral: warning: the bag holds {seen["malformed"]} malformed messages (left out) and '
+                  f'{seen["conflicts"]} that contradict an earlier one for the same step (the first kept): '
+                  f'something else published on the graph\'s topics', file=sys.stderr, flush=True)
+        cfg = load_config(a.config, parse_overrides(sets))
+        m = report_run(run, where, name, cfg.wall.position if cfg.wall.enabled else None,
+                       {'source': 'graph', 'steps_per_second': summary['steps_per_second'],
+                        'real_time_factor': summary['real_time_factor']})
+        runs[name], metrics[name] = run, m
+        print(f'bilateral: {name}: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} steps/s '
+              f'(real-time factor {summary["real_time_factor"]:.2f}); bag {where / "bag"}', flush=True)
+    if len(a.controller) > 1:
+        report_comparison(runs, metrics, out)
+    print(f'bilateral: wrote {out}')
+    return 0
 
 
 if __name__ == '__main__':

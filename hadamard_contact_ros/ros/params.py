@@ -109,3 +109,16 @@ def _value_of(e: InvalidParameterValueException) -> str:
     text = str(e)
     start, end = text.find('('), text.find(') for parameter')
     return text[start + 1:end] if 0 <= start < end else '?'
+
+
+def refuse_changes(node: Node, prefixes: tuple[str, ...], reason: str) -> None:
+    """Refuse, at run time, any change of the parameters whose names start with one of ``prefixes``.
+
+    Call it after the :class:`DeclaredParams` of those names: rclpy calls the callback added last first, so
+    the refusal comes before any of them holds the change as pending."""
+    def check(params: list[Parameter]) -> SetParametersResult:
+        for p in params:
+            if p.name.startswith(prefixes):
+                return SetParametersResult(successful=False, reason=f'{p.name} cannot change at run time: {reason}')
+        return SetParametersResult(successful=True)
+    node.add_on_set_parameters_callback(check)

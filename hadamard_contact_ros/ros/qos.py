@@ -23,3 +23,7 @@ time sources subscribe best effort with depth 1, which a reliable publisher serv
 
 RECORDER = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Rare messages that describe a run (a node's parameters): every reader gets them, late ones included."""

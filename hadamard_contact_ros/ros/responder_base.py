@@ -40,8 +40,12 @@ class ResponderNode(Node):
         self.responder: Responder | None = None
 
     def start_responding(self, ts: float, inputs: dict[str, Input], compute: Callable[[int, Mapping[str, Any]], Any],
-                         publish: Callable[[int, Any], None], *, stateful: bool) -> None:
-        """Subscribe to ``inputs`` (after the subclass declared its parameters and publishers)."""
+                         publish: Callable[[int, Any], None], *, stateful: bool,
+                         last_step: int | None = None) -> None:
+        """Subscribe to ``inputs`` (after the subclass declared its parameters and publishers).
+
+        ``last_step``: the first step not answered, where the node's own model knows it (a walk of
+        ``walking.steps``); else ``duration / ts`` (``duration = 0``: no limit). With both, the earlier."""
         tp = self.timing.value
         self.ts_ns = int(round(ts * 1e9))
         self._inputs = inputs
@@ -51,6 +55,8 @@ class ResponderNode(Node):
         self._latest: dict[str, tuple[int, Any]] = {}
         self._free_window = max(1, int(round(1.0 / ts)))  # free-running: a jump of more than 1 s is refused
         last = int(round(tp.duration / ts)) if tp.duration > 0 else None
+        if last_step is not None:
+            last = last_step if last is None else min(last, last_step)
         self.last_step = last
         self.responder = Responder(inputs, compute, stateful=stateful, cache=tp.answer_cache, last_step=last,
                                    sequential=True)

@@ -1,0 +1,151 @@
+"""The paddle-foot experiment's parameters, read from a params file the way the nodes read it.
+
+Node names in the file (and in the graph): ``paddle_foot_plant`` declares the groups ``plant.``,
+``ground.``, ``terrain.``, ``walking.`` (and the plant timing of :class:`LoopParams`); ``icem_controller``
+declares ``controller.`` and ``walking.`` (and :class:`ResponderParams`). Values of the ``/**`` section
+apply to every node that declares them (``walking.*`` is set there once, so plant and controller plan the
+same walk). The section ``analysis`` (no node has that name; nodes ignore it) holds the ``metrics.*``
+thresholds of the analysis. Unknown names are errors, also in ``/**``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from hadamard_contact_ros.foot.params import (FootMetricsParams, FootPlantParams, FootSimConfig, GroundParams,
+                                              IcemControllerParams, TerrainParams, WalkingParams)
+from hadamard_contact_ros.lockstep.params import LoopParams, ResponderParams
+from hadamard_contact_ros.params.errors import ParameterError
+from hadamard_contact_ros.params.spec import from_mapping, specs, to_mapping
+from hadamard_contact_ros.params.yaml_file import load_params_file
+
+PLANT = 'paddle_foot_plant'
+CONTROLLER = 'icem_controller'
+ANALYSIS = 'analysis'
+
+NODE_GROUPS: dict[str, tuple[str, ...]] = {
+    PLANT: ('plant', 'ground', 'terrain', 'walking'),
+    CONTROLLER: ('controller', 'walking'),
+    ANALYSIS: ('metrics',),
+}
+NODE_LEVEL: dict[str, type | None] = {PLANT: LoopParams, CONTROLLER: ResponderParams, ANALYSIS: None}
+"""Timing parameters each node declares besides its model's (not used offline, but checked)."""
+
+DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'paddle_foot.yaml'
+
+_GROUP_TYPES: dict[str, type] = {
+    'plant': FootPlantParams, 'ground': GroundParams, 'terrain': TerrainParams, 'walking': WalkingParams,
+    'controller': IcemControllerParams, 'metrics': FootMetricsParams}
+
+
+def _known(node: str) -> tuple[set[str], set[str]]:
+    model = {f'{g}.{s.name}' for g in NODE_GROUPS[node] for s in specs(_GROUP_TYPES[g])}
+    level = NODE_LEVEL[node]
+    timing = {s.name for s in specs(level)} if level is not None else set()
+    return model, timing
+
+
+def node_values(sections: dict[str, dict[str, Any]], node: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The values of ``node``'s model parameters and of its timing parameters; unknown names are errors."""
+    model, timing = _known(node)
+    merged = {k: v for k, v in sections.get('**', {}).items() if k in model | timing}
+    merged.update(sections.get(node, {}))
+    merged.pop('use_sim_time', None)
+    unknown = sorted(set(merged) - model - timing)
+    if unknown:
+        raise ParameterError(f'{node}: unknown parameter(s) {", ".join(unknown)}; its groups: '
+                             f'{", ".join(g + "." for g in NODE_GROUPS[node])}'
+                             + (f' and {", ".join(sorted(timing))}' if timing else ''))
+    return ({k: v for k, v in merged.items() if k in model}, {k: v for k, v in merged.items() if k in timing})
+
+
+def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
+    """``[NODE.]GROUP.NAME=VALUE`` strings (YAML scalars) to ``{section: {GROUP.NAME: value}}``.
+
+    Without a node (``controller.kp=3000``) the value goes to the ``/**`` section, i.e. to every node that
+    declares it; ``metrics.*`` goes to the analysis. Timing parameters need their node
+    (``paddle_foot_plant.real_time_factor=1.0``)."""
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, sep, raw = item.partition('=')
+        key = key.strip()
+        head, dot, rest = key.partition('.')
+        if not sep or not dot:
+            raise ParameterError(f'--set {item!r}: expected [NODE.]GROUP.NAME=VALUE, e.g. controller.kp=3000')
+        if head in NODE_GROUPS or head == '**':
+            section, name = head, rest
+        elif head == 'metrics':
+            section, name = ANALYSIS, key
+        else:
+            section, name = '**', key
+        out.setdefault(section, {})[name] = yaml.safe_load(raw)
+    return out
+
+
+def load_sections(path: str | Path | None = None, overrides: dict[str, dict[str, Any]] | None = None
+                  ) -> dict[str, dict[str, Any]]:
+    sections = load_params_file(path or DEFAULT_CONFIG)
+    for node, vals in (overrides or {}).items():
+        sections.setdefault(node, {}).update(vals)
+    return sections
+
+
+def config_of(sections: dict[str, dict[str, Any]]) -> FootSimConfig:
+    """The :class:`FootSimConfig` the nodes of ``sections`` would run (checked like the nodes check it)."""
+    everyone: set[str] = set()
+    values: dict[str, Any] = {}
+    per_node = {}
+    for node in NODE_GROUPS:
+        model, timing = node_values(sections, node)
+        known_model, known_timing = _known(node)
+        everyone |= known_model | known_timing
+        level = NODE_LEVEL[node]
+        if level is not None:
+            from_mapping(level, timing)
+        per_node[node] = model
+        values.update(model)
+    stray = sorted(set(sections.get('**', {})) - everyone - {'use_sim_time'})
+    if stray:
+        raise ParameterError(f'/**: unknown parameter(s) {", ".join(stray)} (declared by no node)')
+    walk_p = {k: v for k, v in per_node[PLANT].items() if k.startswith('walking.')}
+    walk_c = {k: v for k, v in per_node[CONTROLLER].items() if k.startswith('walking.')}
+    cfg_p, cfg_c = FootSimConfig.from_mapping(walk_p).walking, FootSimConfig.from_mapping(walk_c).walking
+    if cfg_p != cfg_c:
+        diff = [k for k in to_mapping(cfg_p) if to_mapping(cfg_p)[k] != to_mapping(cfg_c)[k]]
+        raise ParameterError(f'walking.{diff[0]} differs between {PLANT} and {CONTROLLER}: both plan the same '
+                             f'walk; set walking.* once in the /** section')
+    return FootSimConfig.from_mapping(values)
+
+
+def load_config(path: str | Path | None = None, overrides: dict[str, dict[str, Any]] | None = None
+                ) -> FootSimConfig:
+    """Parameters of every node from ``path`` (default ``config/paddle_foot.yaml``) plus ``overrides``."""
+    return config_of(load_sections(path, overrides))
+
+
+def nested(flat: dict[str, Any]) -> dict[str, Any]:
+    """``{'plant.foot_mass': 1.5}`` -> ``{'plant': {'foot_mass': 1.5}}`` (the params-file layout)."""
+    out: dict[str, Any] = {}
+    for key, v in flat.items():
+        *heads, last = key.split('.')
+        d = out
+        for h in heads:
+            d = d.setdefault(h, {})
+        d[last] = v
+    return out
+
+
+def params_document(sections: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Sections (flat names) as a params file: ``{node: {'ros__parameters': nested values}}``."""
+    return {name: {'ros__parameters': nested(vals)} for name, vals in sections.items()}
+
+
+def flat_parameters(cfg: FootSimConfig) -> dict[str, Any]:
+    """Every parameter of a configuration, ``group.name -> value`` (for metrics.json)."""
+    out: dict[str, Any] = {}
+    for name in ('plant', 'ground', 'terrain', 'walking', 'controller', 'metrics'):
+        out.update(to_mapping(getattr(cfg, name), prefix=name + '.'))
+    return out

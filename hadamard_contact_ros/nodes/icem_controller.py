@@ -1,0 +1,123 @@
+"""``icem_controller``: ICEM (or the position-controlled baseline) for both paddle feet, with the walking pattern.
+
+Inputs per step ``k`` (from ``paddle_foot_plant``): ``/foot/joint_states`` (pose and rate of both feet),
+``/foot/corner_gaps`` and ``/foot/corner_forces``. Outputs stamped ``t_k``: ``/foot/effort_command`` (heave
+force, roll and pitch torque per foot, for ``[t_k, t_{k+1})``), ``/foot/modes`` (the four gap modes and the
+four force modes per foot as the controller sees them, and the control active in each mode) and
+``/foot/controller_state`` (situation, contact, load reference per foot); see
+:mod:`hadamard_contact_ros.foot.topics`.
+
+The walking pattern (:class:`~hadamard_contact_ros.foot.walking.WalkingPattern`, a pure function of time and
+``walking.*``) is a module of this node: it is evaluated at ``t_k = k Ts`` for the step being answered. The
+control law is :meth:`hadamard_contact_ros.foot.controller.IcemController.step`, one
+:class:`~hadamard_contact_ros.foot.controller.ControllerState` per foot, started at step 0 from the first
+measurement exactly as :func:`hadamard_contact_ros.foot.simulate.simulate` does, so the graph reproduces
+the offline run. The controller never sees the ground or terrain parameters (unknown ground).
+
+Parameters: ``controller.*`` (``controller.icem``: true ICEM, false the baseline) and ``walking.*``
+(:mod:`hadamard_contact_ros.foot.params`), and the responder timing. Gains, limits and ``controller.icem``
+may change at run time and take effect at the next step; ``walking.*`` and ``controller.control_period``
+cannot (the plant walks the same walk on the same grid).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from hadamard_contact_ros.foot import topics as T
+from hadamard_contact_ros.foot.controller import ControllerState, IcemController
+from hadamard_contact_ros.foot.dynamics import FootMeasurement
+from hadamard_contact_ros.foot.params import FootPlantParams, FootSimConfig, IcemControllerParams, WalkingParams
+from hadamard_contact_ros.foot.walking import WalkingPattern
+from hadamard_contact_ros.params.spec import to_mapping
+from hadamard_contact_ros.ros import qos
+from hadamard_contact_ros.ros.messages import JointStateWriter, read_joint_state
+from hadamard_contact_ros.ros.params import DeclaredParams, refuse_changes
+from hadamard_contact_ros.ros.plant_base import Input
+from hadamard_contact_ros.ros.responder_base import ResponderNode
+from hadamard_contact_ros.ros.runtime import main_of
+
+
+def parse_state(msg: JointState) -> tuple[np.ndarray, np.ndarray]:
+    pos, vel, _ = read_joint_state(msg, T.JOINTS, 'pv')
+    return np.array(pos).reshape(2, 3), np.array(vel).reshape(2, 3)
+
+
+def parse_gaps(msg: JointState) -> np.ndarray:
+    return np.array(read_joint_state(msg, T.CORNERS, 'p')[0]).reshape(2, 4)
+
+
+def parse_forces(msg: JointState) -> np.ndarray:
+    return np.array(read_joint_state(msg, T.CORNERS, 'e')[2]).reshape(2, 4)
+
+
+class IcemControllerNode(ResponderNode):
+    def __init__(self, node_name: str = 'icem_controller') -> None:
+        super().__init__(node_name)
+        self.params = DeclaredParams(self, IcemControllerParams, prefix='controller.')
+        self.walking = DeclaredParams(self, WalkingParams, prefix='walking.').value
+        refuse_changes(self, ('walking.', 'controller.control_period'),
+                       'the plant walks the same walk on the same time grid')
+        p = self.params.value
+        # the cross-checks of an offline run (whole control periods per walking phase)
+        FootSimConfig(plant=FootPlantParams(control_period=p.control_period), controller=p, walking=self.walking)
+        self.ts = p.control_period
+        self.pattern = WalkingPattern(self.walking)
+        self.ctrl = IcemController(p, self.walking)
+        self.cstates: list[ControllerState] | None = None
+        ts_ns = int(round(self.ts * 1e9))
+        pub = lambda topic: self.create_publisher(JointState, topic, qos.LOOP)  # noqa: E731
+        self.pub_cmd, self.pub_modes, self.pub_state = pub(T.COMMAND), pub(T.MODES), pub(T.CONTROLLER_STATE)
+        self.w_cmd = JointStateWriter(T.JOINTS, ts_ns, T.FRAME)
+        self.w_modes = JointStateWriter(T.MODE_NAMES, ts_ns, T.FRAME)
+        self.w_state = JointStateWriter(T.FEET, ts_ns, T.FRAME)
+        self.pub_params = self.create_publisher(String, T.PARAMETERS, qos.LATCHED)
+        self._publish_parameters(0)
+        inputs = {'state': Input(T.JOINT_STATES, JointState, parse_state),
+                  'gaps': Input(T.CORNER_GAPS, JointState, parse_gaps),
+                  'forces': Input(T.CORNER_FORCES, JointState, parse_forces)}
+        steps = int(round(self.pattern.duration / self.ts))
+        self.start_responding(self.ts, inputs, self._compute, self._publish, stateful=True, last_step=steps)
+        self.get_logger().info(f'{"ICEM" if p.icem else "baseline (position control)"} for both feet, '
+                               f'{self.walking.steps} landings, {steps} steps of {self.ts:g} s')
+
+    def _publish_parameters(self, k: int) -> None:
+        values = {**to_mapping(self.params.value, 'controller.'), **to_mapping(self.walking, 'walking.')}
+        self.pub_params.publish(String(data=T.parameters_text(self.get_name(), values, k)))
+
+    def _compute(self, k: int, values):
+        if self.params.take_pending():
+            p = self.params.value
+            self.ctrl = IcemController(p, self.walking)
+            self._publish_parameters(k)
+            self.get_logger().info(f'step {k}: now {"ICEM" if p.icem else "baseline"} (kp {p.kp:g}, '
+                                   f'kv {p.kv:g}, dob_gain {p.dob_gain:g})')
+        q, qd = values['state']
+        gaps, forces = values['gaps'], values['forces']
+        t = k * self.ts
+        meas = [FootMeasurement(k, t, q[f], qd[f], gaps[f], forces[f]) for f in (0, 1)]
+        plan = self.pattern.at(t)
+        if self.cstates is None:
+            self.cstates = [self.ctrl.initial_state(meas[f], plan.feet[f]) for f in (0, 1)]
+        commands, diags = [], []
+        for f in (0, 1):
+            self.cstates[f], cmd, diag = self.ctrl.step(self.cstates[f], meas[f], plan.feet[f])
+            commands.append(cmd)
+            diags.append(diag)
+        return commands, diags
+
+    def _publish(self, k: int, answer) -> None:
+        commands, diags = answer
+        self.pub_cmd.publish(self.w_cmd.fill(k, effort=(*commands[0], *commands[1])))
+        d0, d1 = diags
+        self.pub_modes.publish(self.w_modes.fill(
+            k, (*d0.gap_modes, *d1.gap_modes), tuple(float(c) for c in (*d0.control, *d1.control)),
+            (*d0.force_modes, *d1.force_modes)))
+        self.pub_state.publish(self.w_state.fill(
+            k, (float(d0.situation), float(d1.situation)), (float(d0.contact), float(d1.contact)),
+            (d0.load_ref, d1.load_ref)))
+
+
+main = main_of(IcemControllerNode)
