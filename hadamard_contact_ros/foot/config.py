@@ -36,13 +36,13 @@ NODE_LEVEL: dict[str, type | None] = {PLANT: LoopParams, CONTROLLER: ResponderPa
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'paddle_foot.yaml'
 
-_GROUP_TYPES: dict[str, type] = {
+GROUP_TYPES: dict[str, type] = {
     'plant': FootPlantParams, 'ground': GroundParams, 'terrain': TerrainParams, 'walking': WalkingParams,
     'controller': IcemControllerParams, 'metrics': FootMetricsParams}
 
 
 def _known(node: str) -> tuple[set[str], set[str]]:
-    model = {f'{g}.{s.name}' for g in NODE_GROUPS[node] for s in specs(_GROUP_TYPES[g])}
+    model = {f'{g}.{s.name}' for g in NODE_GROUPS[node] for s in specs(GROUP_TYPES[g])}
     level = NODE_LEVEL[node]
     timing = {s.name for s in specs(level)} if level is not None else set()
     return model, timing
@@ -65,8 +65,9 @@ def node_values(sections: dict[str, dict[str, Any]], node: str) -> tuple[dict[st
 def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
     """``[NODE.]GROUP.NAME=VALUE`` strings (YAML scalars) to ``{section: {GROUP.NAME: value}}``.
 
-    Without a node (``controller.kp=3000``) the value goes to the ``/**`` section, i.e. to every node that
-    declares it; ``metrics.*`` goes to the analysis. Timing parameters need their node
+    Without a node (``controller.kp=3000``) the value goes to the section of every node that declares the
+    group (``walking.*`` to both nodes, ``metrics.*`` to the analysis), so it wins over the params file's
+    node sections as well as its ``/**``. Timing parameters need their node
     (``paddle_foot_plant.real_time_factor=1.0``)."""
     out: dict[str, dict[str, Any]] = {}
     for item in items:
@@ -75,13 +76,17 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
         head, dot, rest = key.partition('.')
         if not sep or not dot:
             raise ParameterError(f'--set {item!r}: expected [NODE.]GROUP.NAME=VALUE, e.g. controller.kp=3000')
+        value = yaml.safe_load(raw)
         if head in NODE_GROUPS or head == '**':
-            section, name = head, rest
-        elif head == 'metrics':
-            section, name = ANALYSIS, key
-        else:
-            section, name = '**', key
-        out.setdefault(section, {})[name] = yaml.safe_load(raw)
+            out.setdefault(head, {})[rest] = value
+            continue
+        nodes = [n for n, groups in NODE_GROUPS.items() if head in groups]
+        if not nodes:
+            raise ParameterError(f'--set {item!r}: unknown group {head!r}; use one of '
+                                 f'{", ".join(g for g in GROUP_TYPES)}, or NODE.NAME with NODE one of '
+                                 f'{", ".join(NODE_GROUPS)}')
+        for n in nodes:
+            out.setdefault(n, {})[key] = value
     return out
 
 
