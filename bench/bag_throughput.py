@@ -3,7 +3,7 @@ prints the message count in the bag against the count published and the recorder
 
     .venv/bin/python bench/bag_throughput.py --topics 8 --rate 2000 --seconds 3 [--storage sqlite3]
 
-Uses ROS_DOMAIN_ID 141 unless HCR_BENCH_DOMAIN is set. Numbers depend on the machine's load.
+Runs in a leased ROS domain (DomainLease), or in HCR_BENCH_DOMAIN if set. Numbers depend on the machine's load.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
 from nodes_util import PUBLISHER, PY, recorder, ros_env  # noqa: E402
 
 from hadamard_contact_ros.bag import bag_info  # noqa: E402
+from hadamard_contact_ros.experiment.domain import DomainLease  # noqa: E402
 
 
 def main() -> None:
@@ -28,7 +29,8 @@ def main() -> None:
     ap.add_argument('--seconds', type=float, default=3.0)
     ap.add_argument('--storage', default='mcap')
     a = ap.parse_args()
-    domain = int(os.environ.get('HCR_BENCH_DOMAIN', '141'))
+    lease = None if 'HCR_BENCH_DOMAIN' in os.environ else DomainLease()
+    domain = int(os.environ['HCR_BENCH_DOMAIN']) if lease is None else lease.domain_id
     topics = [f'/bench/t{i}' for i in range(a.topics)]
     count = int(a.rate * a.seconds)
     with tempfile.TemporaryDirectory() as tmp:
