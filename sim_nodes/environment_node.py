@@ -41,3 +41,7 @@ class EnvironmentNode(ResponderNode):
 
 
 main = main_of(EnvironmentNode)
+
+
+if __name__ == '__main__':
+    main()

@@ -42,3 +42,7 @@ class OperatorNode(ResponderNode):
 
 
 main = main_of(OperatorNode)
+
+
+if __name__ == '__main__':
+    main()

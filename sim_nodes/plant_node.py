@@ -62,3 +62,10 @@ class PlantNode(SteppedPlantNode):
 
 main_master = main_of(lambda: PlantNode('master'))
 main_slave = main_of(lambda: PlantNode('slave'))
+
+
+if __name__ == '__main__':
+    # python -m sim_nodes.plant_node master|slave --ros-args ...
+    import sys
+    side = sys.argv.pop(1) if len(sys.argv) > 1 and sys.argv[1] in SIDES else 'master'
+    (main_master if side == 'master' else main_slave)()

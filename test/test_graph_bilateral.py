@@ -72,6 +72,7 @@ def test_graph_equals_simulate(lockstep_run):
 
 
 def test_every_message_recorded_once(lockstep_run):
+    """One message per step and topic (a re-published step, byte-identical, counts once)."""
     counts = {t: len(v) for t, v in _raw_by_stamp(lockstep_run / 'bag').items()}
     assert counts[T.MASTER_STATE] == counts[T.SLAVE_STATE] == 601
     for t in (T.MASTER_FORCE, T.SLAVE_FORCE, T.MASTER_COMMAND, T.SLAVE_COMMAND, T.MODES, T.DISTURBANCE,

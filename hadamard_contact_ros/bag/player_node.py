@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import queue
+import struct
 import sys
 import threading
 import time
@@ -36,6 +37,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from rclpy.node import Node
+from rosbags.typesys.base import Nodetype
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import SetBool, Trigger
 
@@ -72,13 +74,17 @@ class PlayerParams:
     wait_timeout: float = param(10.0, 'give up waiting for subscribers after this long (then exit 1)',
                                 unit='s', low=0.0, read_only=True)
     start_paused: bool = param(False, 'start paused (resume with ~/resume)', read_only=True)
+    stamp_order: bool = param(False, 'play stamped messages in header-stamp order and timing instead of bag '
+                              'time (a lockstep bag replayed into nodes that key by step; needs a preloaded bag)',
+                              read_only=True)
     preload_mb: float = param(256.0, 'bags whose files are smaller than this are read into memory before '
                               'playing (no reading while publishing); larger ones are read ahead by a thread',
                               unit='MB', low=0.0, read_only=True)
 
 
 _CLI_NAMES = ('bag', 'rate', 'loop', 'start_offset', 'topics', 'regex', 'exclude_topics', 'exclude_regex', 'delay',
-              'clock', 'clock_topics', 'qos_depth', 'wait_for_subscribers', 'wait_timeout', 'start_paused')
+              'clock', 'clock_topics', 'qos_depth', 'wait_for_subscribers', 'wait_timeout', 'start_paused',
+              'stamp_order')
 
 
 def add_cli(parser: argparse.ArgumentParser) -> None:
@@ -99,9 +105,44 @@ def add_cli(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--wait-for-subscribers', type=int, metavar='N')
     parser.add_argument('--wait-timeout', type=float, metavar='S')
     parser.add_argument('--start-paused', action='store_true', default=None)
+    parser.add_argument('--stamp-order', action='store_true', default=None,
+                        help='play in header-stamp order and timing (for lockstep bags)')
 
 
 _END = object()
+
+
+def _stamp_offset(msgtype: str) -> bool:
+    """True if the type's first field is a ``std_msgs/Header`` or a ``builtin_interfaces/Time`` (so the CDR
+    bytes 4..12 after the encapsulation header are its stamp's sec and nanosec)."""
+    from hadamard_contact_ros.bag.typestore import typestore
+    defs = typestore().fielddefs.get(msgtype)
+    if not defs or not defs[1]:
+        return False
+    first = defs[1][0][1]
+    return first[0] == Nodetype.NAME and first[1] in ('std_msgs/msg/Header', 'builtin_interfaces/msg/Time')
+
+
+def order_by_stamp(messages: list[RawMessage]) -> list[RawMessage]:
+    """Messages re-timed to their header stamp and sorted by it (stable; unstamped ones keep bag time).
+
+    A lockstep graph's bag holds each step's messages in the order the recorder received them, which across
+    topics is not the order of the steps; nodes that key by step and refuse steps out of order want them by
+    stamp, as the graph produced them.
+    """
+    stamped: dict[str, bool] = {}
+    out = []
+    for i, m in enumerate(messages):
+        if m.msgtype not in stamped:
+            stamped[m.msgtype] = _stamp_offset(m.msgtype)
+        t = m.timestamp_ns
+        if stamped[m.msgtype] and len(m.data) >= 12:
+            order = '<' if m.data[1] == 1 else '>'
+            sec, nsec = struct.unpack_from(order + 'iI', m.data, 4)
+            t = sec * 1_000_000_000 + nsec
+        out.append((t, i, m))
+    out.sort(key=lambda x: (x[0], x[1]))
+    return [RawMessage(m.topic, m.msgtype, t, m.data, m.connection) for t, _, m in out]
 
 
 class BagPlayer(Node):
@@ -167,6 +208,11 @@ class BagPlayer(Node):
                 self._preloaded = list(self.reader.messages(self.topics, start_ns=self.start_ns))
             except BagError as e:
                 raise StartupError(str(e)) from None
+        if p.stamp_order:
+            if self._preloaded is None:
+                raise StartupError(f'stamp_order needs the bag in memory: it is {size / 1e6:.0f} MB, raise '
+                                   f'preload_mb above that', exit_code=2)
+            self._preloaded = order_by_stamp(self._preloaded)
         # The playback thread must get the GIL back quickly from the executor and the prefetch thread.
         sys.setswitchinterval(0.0002)
         self._t0: float | None = None

@@ -51,7 +51,7 @@ def effective_params(config: Path, sets: list[str], all_in_one: bool) -> dict[st
         sec = sections.setdefault(node, {})
         sec['use_sim_time'] = node not in PLANTS and not all_in_one
         if node in PLANTS:
-            sec.setdefault('min_subscribers', 2 if all_in_one else 3)  # controller, operator/environment, recorder
+            sec.setdefault('min_subscribers', 3)  # controller, operator or environment, recorder
     return {name: {'ros__parameters': vals} for name, vals in sections.items()}
 
 

@@ -24,3 +24,7 @@ def main_bilateral() -> None:
 
 def main_paddle_foot() -> None:
     sys.exit(run([PaddleFootPlantNode, IcemControllerNode]))
+
+
+if __name__ == '__main__':
+    main_bilateral()

@@ -101,3 +101,7 @@ class BilateralControllerNode(ResponderNode):
 
 
 main = main_of(BilateralControllerNode)
+
+
+if __name__ == '__main__':
+    main()
