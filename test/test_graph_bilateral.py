@@ -113,3 +113,23 @@ def test_killed_node_fails_loudly_and_leaves_readable_bag(tmp_path):
     run = run_from_bag(out / 'bag')
     assert 100 < run.steps < 30000
     assert np.all(np.isfinite(run.x_m))
+
+
+def test_graph_bag_reads_with_the_independent_mcap_reader(lockstep_run):
+    """The experiment's bag decodes with mcap + mcap-ros2-support (CRCs checked), with the same values."""
+    from mcap.reader import SeekingReader
+    from mcap_ros2.decoder import DecoderFactory
+    files = sorted((lockstep_run / 'bag').glob('*.mcap'))
+    assert files
+    positions = {}
+    for f in files:
+        with open(f, 'rb') as s:
+            r = SeekingReader(s, validate_crcs=True, decoder_factories=[DecoderFactory()])
+            assert r.get_header().profile == 'ros2'
+            for schema, channel, message, decoded in r.iter_decoded_messages(topics=[T.MASTER_STATE]):
+                assert schema.name == 'sensor_msgs/msg/JointState' and channel.message_encoding == 'cdr'
+                ns = decoded.header.stamp.sec * 1_000_000_000 + decoded.header.stamp.nanosec
+                positions[ns] = decoded.position[0]
+    ours = run_from_bag(lockstep_run / 'bag')
+    assert len(positions) == ours.steps + 1
+    np.testing.assert_array_equal([positions[k * 1_000_000] for k in range(ours.steps + 1)], ours.x_m)
