@@ -69,7 +69,10 @@ class DeclaredParams(Generic[T]):
                 hint = {float: ' (write a float such as 900.0, not 900)',
                         tuple: " (write a list such as \"['/a', '/b']\")"}.get(s.kind, '')
                 raise ParameterError(f'{name}: wrong type, expected {s.range_text()}{hint}') from None
-            kwargs[name[len(prefix):]] = s.check(p.value)
+            try:
+                kwargs[name[len(prefix):]] = s.check(p.value)
+            except ParameterError as e:
+                raise ParameterError(self._named(name, s, e)) from None
         self.value: T = validate(cls(**kwargs))
         self._pending: T | None = None
         node.add_on_set_parameters_callback(self._on_set)
@@ -85,7 +88,7 @@ class DeclaredParams(Generic[T]):
             try:
                 changes[p.name[len(self._prefix):]] = s.check(p.value)
             except ParameterError as e:
-                return SetParametersResult(successful=False, reason=str(e))
+                return SetParametersResult(successful=False, reason=self._named(p.name, s, e))
         if not changes:
             return SetParametersResult(successful=True)
         base = self._pending if self._pending is not None else self.value
@@ -96,6 +99,12 @@ class DeclaredParams(Generic[T]):
         self._pending = candidate
         self._node.get_logger().info(f'parameters accepted, applied at the next step: {changes}')
         return SetParametersResult(successful=True)
+
+    @staticmethod
+    def _named(name: str, s: Spec, e: ParameterError) -> str:
+        """The check's message with the parameter's full (prefixed) name."""
+        text = str(e)
+        return name + text[len(s.name):] if name != s.name and text.startswith(s.name) else text
 
     def take_pending(self) -> bool:
         """Apply a change accepted since the last call; True if ``value`` changed."""

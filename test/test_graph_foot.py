@@ -1,0 +1,242 @@
+"""The paddle-foot node graph (issue 4): real node processes over DDS against the offline ``simulate``, the
+script's outputs, ICEM against the baseline, ``analyze`` on the graph's bag, and the nodes' input checks.
+
+One short walk (one landing, 1350 control steps) per controller on the height-error terrain, run by
+``experiments/paddle_foot.sh --icem both``; no timed assertions.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from graph_helpers import REPO, no_process_left
+from hadamard_contact_ros.experiment.domain import DomainLease
+from hadamard_contact_ros.foot import topics as T
+from hadamard_contact_ros.foot.bag_io import recorded_arrays, result_from_bag, write_result_bag
+from hadamard_contact_ros.foot.config import DEFAULT_CONFIG, load_config
+from hadamard_contact_ros.foot.simulate import simulate
+
+pytestmark = pytest.mark.graph
+STEPS = 1350  # one landing: 2 x 0.75 s - 0.15 s of 1 ms
+
+
+@pytest.fixture(scope='module')
+def both_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp('foot') / 'run'
+    env = dict(os.environ, HCR_VENV=str(Path(sys.executable).parent.parent))
+    r = subprocess.run([str(REPO / 'experiments' / 'paddle_foot.sh'), '--icem', 'both', '--terrain', 'height_error',
+                        '--steps', '1', '--out', str(out)], cwd=REPO, capture_output=True, text=True, timeout=300,
+                       env=env)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return out
+
+
+def test_script_writes_bags_metrics_and_figures(both_run):
+    out = both_run
+    for name in ('baseline', 'icem'):
+        d = out / name
+        assert (d / 'bag' / 'metadata.yaml').exists()
+        assert (d / 'params.yaml').exists() and (d / 'run.json').exists()
+        m = json.loads((d / 'metrics.json').read_text())
+        assert m['label'] == name and m['source'] == 'graph' and m['summary']['landings'] == 1
+        assert m['bag'] == {'malformed': 0, 'conflicts': 0, 'parameter_changes': 0}
+        for fig in (f'walk_{name}.png', f'modes_{name}.png'):
+            assert (d / 'figures' / fig).stat().st_size > 10_000, fig
+        pids = json.loads((d / 'logs' / 'pids.json').read_text())
+        assert set(pids) == {'bag_recorder', 'icem_controller', 'paddle_foot_plant'}
+        assert no_process_left(pids) == []
+    both = json.loads((out / 'metrics.json').read_text())
+    assert set(both) == {'baseline', 'icem'}
+    assert (out / 'figures' / 'landing1_compare.png').stat().st_size > 10_000
+
+
+@pytest.mark.parametrize('name', ['baseline', 'icem'])
+def test_graph_equals_simulate(both_run, name, tmp_path):
+    """Every recorded sample of the graph equals the offline run of the same params file to 1e-9."""
+    d = both_run / name
+    cfg = load_config(d / 'params.yaml')
+    assert cfg.controller.icem == (name == 'icem') and cfg.walking.steps == 1
+    offline = simulate(cfg)
+    write_result_bag(offline, tmp_path / 'offline')
+    graph, expected = recorded_arrays(d / 'bag'), recorded_arrays(tmp_path / 'offline')
+    assert graph.keys() == expected.keys() == {f'{t}.{f}' for t in T.STAMPED for f, a in
+                                                (('position', 'p'), ('velocity', 'v'), ('effort', 'e'))
+                                                if a in T.ARRAYS[t]}
+    for key, g in graph.items():
+        rows = STEPS + 1 if key.split('.')[0] in T.PLANT_TOPICS else STEPS
+        assert g.shape == expected[key].shape and g.shape[0] == rows, key
+        assert np.all(np.isfinite(g)), key
+        np.testing.assert_allclose(g, expected[key], rtol=0, atol=1e-9, err_msg=key)
+    # the landing happened: the foot carried the body
+    forces = graph['/foot/corner_forces.effort']
+    assert forces.sum(axis=1).max() > 0.9 * cfg.walking.body_mass * cfg.walking.gravity
+
+
+def test_icem_beats_the_baseline_on_height_error(both_run):
+    """The paper's claim on a ground 15 mm above the plan: the position-controlled foot hits it (a large
+    impact peak, the leg overloaded), ICEM finds it with the gap sensors and lands softly."""
+    m = {n: json.loads((both_run / n / 'metrics.json').read_text())['summary'] for n in ('baseline', 'icem')}
+    b, i = m['baseline'], m['icem']
+    assert not b['diverged'] and not i['diverged'] and i['missed_landings'] == 0
+    assert i['impact_force_bw'] < 0.5 * b['impact_force_bw']
+    assert i['peak_force_bw'] < 0.5 * b['peak_force_bw'] and i['peak_force_bw'] < 1.5
+    assert i['max_corner_force'] < b['max_corner_force']
+    assert i['liftoffs'] == 0 and i['tipped'] == 0 and i['cop_excursion'] < 0.5
+    assert i['support_error'] < b['support_error']
+
+
+def test_analyze_reads_the_graph_bag(both_run, tmp_path):
+    bag = both_run / 'icem' / 'bag'
+    r = subprocess.run([sys.executable, '-m', 'hadamard_contact_ros.cli.analyze', str(bag), '--out',
+                        str(tmp_path / 'a'), '--compare', str(both_run / 'baseline' / 'bag')], cwd=REPO,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "paddle_foot run 'icem'" in r.stdout
+    got = json.loads((tmp_path / 'a' / 'metrics.json').read_text())
+    ran = json.loads((both_run / 'icem' / 'metrics.json').read_text())
+    assert got['summary'] == ran['summary'] and got['per_landing'] == ran['per_landing']
+    assert (tmp_path / 'a' / 'figures' / 'modes_icem.png').exists()
+    assert (tmp_path / 'a' / 'compare' / 'figures' / 'landing1_compare.png').exists()
+    # the bag alone says which run it holds (the nodes' /foot/parameters), params.yaml or not
+    res = result_from_bag(bag)
+    assert res.config == load_config(both_run / 'icem' / 'params.yaml')
+
+
+# --- the nodes' input checks, in this process ---------------------------------------------------------------
+
+@pytest.fixture(scope='module')
+def foot_nodes():
+    rclpy = pytest.importorskip('rclpy')
+    lease = DomainLease()
+    saved = {k: os.environ.get(k) for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')}
+    os.environ.update({'ROS_DOMAIN_ID': str(lease.domain_id), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    ctx = rclpy.Context()
+    rclpy.init(args=['--ros-args', '--params-file', str(DEFAULT_CONFIG), '-p', 'walking.steps:=1'], context=ctx)
+    import rclpy.node as rn
+
+    from hadamard_contact_ros.nodes.icem_controller import IcemControllerNode
+    from sim_nodes.paddle_foot_plant import PaddleFootPlantNode
+    orig_init = rn.Node.__init__
+
+    def init_in_ctx(self, name, *a, **kw):  # the node classes take only their name; give them our context
+        kw.setdefault('context', ctx)
+        orig_init(self, name, *a, **kw)
+
+    rn.Node.__init__ = init_in_ctx
+    try:
+        made = {'plant': PaddleFootPlantNode(), 'controller': IcemControllerNode()}
+    finally:
+        rn.Node.__init__ = orig_init
+    made['plant']._ready_to_start = lambda: []
+    made['plant']._start_gate()
+    yield made
+    for n in made.values():
+        n.destroy_node()
+    rclpy.shutdown(context=ctx)
+    for k, v in saved.items():
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v
+    lease.release()
+
+
+def _js(k: int, names, position=(), velocity=(), effort=(), offset_ns: int = 0):
+    from sensor_msgs.msg import JointState
+    m = JointState()
+    ns = k * 1_000_000 + offset_ns
+    m.header.stamp.sec, m.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    m.name = list(names)
+    m.position, m.velocity, m.effort = ([float(v) for v in a] for a in (position, velocity, effort))
+    return m
+
+
+def _malformed(names, arrays: str, k: int) -> list:
+    """Messages for step ``k`` that a node must refuse: one corruption each."""
+    n = len(names)
+    good = {a: [0.001] * n if a[0] in arrays else [] for a in ('position', 'velocity', 'effort')}
+    field = next(a for a in good if good[a])
+    out = [_js(k, names, **{**good, field: [math.nan] + [0.0] * (n - 1)}),
+           _js(k, names, **{**good, field: [0.0] * (n - 1) + [math.inf]}),
+           _js(k, names, **{**good, field: [0.0] * (n - 1) + [1e9]}),
+           _js(k, names, **{**good, field: [0.0] * (n - 1)}),
+           _js(k, list(reversed(names)), **good),
+           _js(k, [*names[:-1], 'elbow'], **good),
+           _js(k, names[:1], **{a: v[:1] for a, v in good.items()}),
+           _js(k, names, offset_ns=400_000, **good)]
+    missing = next(a for a in ('position', 'velocity', 'effort') if a[0] in arrays)
+    out.append(_js(k, names, **{**good, missing: []}))
+    out.append(b'\x00\x01\x00\x00\x05\x00\x00\x00')   # CDR that breaks off inside the header
+    return out
+
+
+def _subs(node) -> dict:
+    return {s.topic_name: s for s in node.subscriptions}
+
+
+def test_malformed_foot_inputs_are_rejected_and_counted(foot_nodes):
+    plant, ctrl = foot_nodes['plant'], foot_nodes['controller']
+    # the plant's one input, the command; each bad message is refused, counted once, and changes nothing
+    cb = _subs(plant)[T.COMMAND].callback
+    before = (plant.step, [s.q.copy() for s in plant.states], [s.qd.copy() for s in plant.states])
+    bad = _malformed(T.JOINTS, 'e', 0)
+    for i, msg in enumerate(bad, 1):
+        cb(msg)
+        assert plant.rejects.counts['rejected'] == i, msg
+    assert plant.step == before[0] and plant.barrier.missing() == ['command']
+    assert all(np.array_equal(s.q, q) for s, q in zip(plant.states, before[1]))
+    cb(_js(0, T.JOINTS, effort=[0.0] * 6))          # a good one is taken: the plant steps
+    assert plant.step == 1 and plant.rejects.counts['rejected'] == len(bad)
+
+    # the controller's three inputs
+    subs = _subs(ctrl)
+    total = 0
+    for topic, names in ((T.JOINT_STATES, T.JOINTS), (T.CORNER_GAPS, T.CORNERS), (T.CORNER_FORCES, T.CORNERS)):
+        for msg in _malformed(names, T.ARRAYS[topic].replace('e', '') if topic == T.JOINT_STATES
+                              else T.ARRAYS[topic], 0):
+            subs[topic].callback(msg)
+            total += 1
+            assert ctrl.rejects.counts['rejected'] == total, (topic, msg)
+    assert ctrl.responder.answered == 0 and ctrl.cstates is None
+    m0 = [plant.feet[f].measure(plant.feet[f].rest_state(plant.pattern.at(0.0).feet[f].load)) for f in (0, 1)]
+    subs[T.JOINT_STATES].callback(_js(0, T.JOINTS, [*m0[0].q, *m0[1].q], [*m0[0].qd, *m0[1].qd], [0.0] * 6))
+    subs[T.CORNER_GAPS].callback(_js(0, T.CORNERS, position=[*m0[0].gaps, *m0[1].gaps]))
+    subs[T.CORNER_FORCES].callback(_js(0, T.CORNERS, effort=[*m0[0].forces, *m0[1].forces]))
+    assert ctrl.responder.answered == 1 and ctrl.rejects.counts['rejected'] == total
+    counters = ctrl.counters()
+    assert counters['rejected'] == total and counters['answered'] == 1
+
+
+BAD_STARTUP = {
+    'paddle_foot_plant': ('terrain.terrain', 'lava'),
+    'icem_controller': ('controller.kp', '-1.0'),
+}
+
+
+def test_foot_executables_refuse_a_bad_startup_parameter():
+    """Exit code 2 and one line on stderr naming the parameter and what it accepts."""
+    with DomainLease() as lease:
+        env = lease.env()
+
+        def run(item):
+            exe, (name, value) = item
+            return exe, name, subprocess.run([str(Path(sys.executable).parent / exe), '--ros-args', '-p',
+                                              f'{name}:={value}'], capture_output=True, text=True, env=env,
+                                             timeout=60, cwd=REPO)
+
+        with ThreadPoolExecutor(2) as pool:
+            results = list(pool.map(run, BAD_STARTUP.items()))
+    for exe, name, r in results:
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        assert r.returncode == 2, (exe, r.returncode, r.stderr)
+        assert len(lines) == 1 and lines[0].startswith(f'{exe}: parameter error: {name}'), lines
+        assert 'expected' in lines[0], lines[0]
