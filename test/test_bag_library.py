@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from nodes_util import domain  # noqa: F401 - fixture
 
 from hadamard_contact_ros.bag import (BagCorruptError, BagExistsError, BagNotFoundError, BagWriteError,
                                       BagWriter, NotABagError, UnknownStorageError, UnknownTypeError, bag_info,
@@ -65,6 +66,10 @@ def test_round_trip(tmp_path: Path, storage: str, compression: str | None, mode:
     assert info.topics['/master/state'].offered_qos_profiles[0]['depth'] == 1000
     assert info.topics['/slave/force'].offered_qos_profiles[0]['history'] == 'unknown'
     assert info.start_ns == 0 and info.end_ns == 299_000_500
+    with open_bag(path) as bag:  # raw access, as the player uses it: undecoded CDR bytes
+        raw = list(bag.messages(['/slave/force'], start_ns=100_000_000, stop_ns=200_000_000))
+    assert len(raw) == 100 and isinstance(raw[0].data, bytes) and raw[0].msgtype == WS
+    assert deserialize(raw[0].data, WS).wrench.force.x == 100.0
 
 
 def test_metadata_is_rosbag2_v9(tmp_path: Path) -> None:
@@ -109,6 +114,26 @@ def test_mcap_read_by_the_mcap_packages(tmp_path: Path) -> None:
     assert [d.position[0] for t, _, d in decoded if t == '/master/state'][-1] == pytest.approx(0.299)
     with open(f, 'rb') as s:  # a streaming reader walks the records front to back, CRCs included
         assert sum(1 for _ in NonSeekingReader(s, validate_crcs=True).iter_messages()) == 600
+
+
+def test_mcap_offsets_point_at_their_records(tmp_path: Path) -> None:
+    """Summary offsets, chunk indexes and message index offsets each land on a record of the right kind."""
+    from mcap.records import ChunkIndex, SummaryOffset
+    from mcap.stream_reader import StreamReader
+    write_sample(tmp_path / 'run', n=2000, chunk_size=20000)
+    f = tmp_path / 'run' / 'run_0.mcap'
+    data = f.read_bytes()
+    with open(f, 'rb') as s:
+        records = list(StreamReader(s, emit_chunks=True).records)
+    offsets = [r for r in records if isinstance(r, SummaryOffset)]
+    assert {o.group_opcode for o in offsets} == {0x03, 0x04, 0x08, 0x0B, 0x0D}
+    for o in offsets:
+        assert data[o.group_start] == o.group_opcode
+    chunks = [r for r in records if isinstance(r, ChunkIndex)]
+    assert len(chunks) > 10
+    for c in chunks:
+        assert data[c.chunk_start_offset] == 0x06
+        assert all(data[off] == 0x07 for off in c.message_index_offsets.values())
 
 
 def test_split_by_size_and_duration(tmp_path: Path) -> None:
@@ -233,7 +258,7 @@ def test_writer_errors(tmp_path: Path) -> None:
     other.close()
 
 
-def test_cdr_and_type_hash_match_rclpy() -> None:
+def test_cdr_and_type_hash_match_rclpy(domain: int) -> None:
     """Our serializer produces rclpy's bytes, and the RIHS01 hashes are the ones rclpy advertises."""
     rclpy = pytest.importorskip('rclpy')
     from rclpy.serialization import serialize_message
@@ -256,7 +281,7 @@ def test_cdr_and_type_hash_match_rclpy() -> None:
     from geometry_msgs.msg import WrenchStamped
     from rosgraph_msgs.msg import Clock
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(os.environ.get('HCR_TEST_DOMAIN', '121')))
+    rclpy.init(context=context, domain_id=domain)
     try:
         node = rclpy.create_node('hash_probe', context=context)
         types = {'/a': (JointState, JS), '/b': (WrenchStamped, WS), '/c': (Clock, 'rosgraph_msgs/msg/Clock')}
@@ -271,3 +296,28 @@ def test_cdr_and_type_hash_match_rclpy() -> None:
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_serialize_fills_defaults_and_refuses_unknown_fields() -> None:
+    from hadamard_contact_ros.bag import UnknownTypeError
+    full = serialize({'header': {'stamp': {'sec': 0, 'nanosec': 0}, 'frame_id': ''},
+                      'wrench': {'force': {'x': 1.5, 'y': 0.0, 'z': 0.0}, 'torque': {'x': 0.0, 'y': 0.0, 'z': 0.0}}},
+                     WS)
+    assert serialize({'wrench': {'force': {'x': 1.5}}}, WS) == full
+    m = deserialize(serialize({'position': [0.25]}, JS), JS)
+    assert list(m.position) == [0.25] and list(m.velocity) == [] and m.header.frame_id == ''
+    imu = deserialize(serialize({}, 'sensor_msgs/msg/Imu'), 'sensor_msgs/msg/Imu')
+    assert list(imu.orientation_covariance) == [0.0] * 9  # fixed-size arrays default to zeros
+    with pytest.raises(UnknownTypeError, match='forse'):
+        serialize({'wrench': {'forse': {}}}, WS)
+
+
+def test_info_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from hadamard_contact_ros.bag.info import main
+    write_sample(tmp_path / 'run', n=10)
+    assert main([str(tmp_path / 'run')]) == 0
+    out = capsys.readouterr().out
+    assert 'Storage id:        mcap' in out and 'Messages:          20' in out
+    assert f'Topic: /master/state | Type: {JS} | Count: 10 | Serialization Format: cdr | Type hash: RIHS01_' in out
+    assert main([str(tmp_path / 'nope')]) == 1
+    assert capsys.readouterr().err.startswith('info: bag ')

@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 
 import pytest
-from nodes_util import PY, Proc, recorder, ros_env
+from nodes_util import PY, Proc, domain, recorder, ros_env  # noqa: F401 - fixture
 
 from hadamard_contact_ros.bag import BagWriter, read_messages, serialize
 
@@ -39,11 +39,12 @@ def by_topic(path: Path) -> dict[str, list[tuple[int, int]]]:
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
-def test_replay_is_recorded_in_full_with_bag_clock_and_remap(tmp_path: Path, storage: str) -> None:
-    domain = 137 if storage == 'mcap' else 138
+def test_replay_is_recorded_in_full_with_bag_clock_and_remap(tmp_path: Path, storage: str, domain: int) -> None:
     make_bag(tmp_path / 'orig', 1500, storage=storage)
+    # sqlite3: read ahead by the prefetch thread instead of preloading (preload_mb 0), the path of big bags
+    preload = ['-p', 'preload_mb:=0.0'] if storage == 'sqlite3' else []
     play = player(domain, str(tmp_path / 'orig'), '--wait-for-subscribers', '1', '--clock-topics', '/a',
-                  '--rate', '1.5', '--ros-args', '-r', '/b:=/replayed/b')
+                  '--rate', '1.5', '--ros-args', '-r', '/b:=/replayed/b', *preload)
     rec = recorder(tmp_path, 'copy', domain, "topics:=['/a', '/replayed/b']",
                    "wait_for_topics:=['/a', '/replayed/b']", 'use_sim_time:=true')
     try:
@@ -53,6 +54,7 @@ def test_replay_is_recorded_in_full_with_bag_clock_and_remap(tmp_path: Path, sto
         play.stop()
         rec.stop()
     assert report.startswith('played 3000 messages in ') and '(rate 1.5): late max ' in report
+    assert not any('Traceback' in line for line in play.err + rec.err), (play.err, rec.err)
     got = by_topic(tmp_path / 'copy')
     why = (rec.lines[-2:], rec.err[-5:], play.err[-5:])
     assert [v for _, v in got['/a']] == list(range(1500)), why
@@ -64,12 +66,11 @@ def test_replay_is_recorded_in_full_with_bag_clock_and_remap(tmp_path: Path, sto
     assert sum(s >= 5_000_000_000 for s in stamps) >= len(stamps) - 2, sorted(stamps)[:5]
 
 
-def test_pause_resume_and_rate_services(tmp_path: Path) -> None:
+def test_pause_resume_and_rate_services(tmp_path: Path, domain: int) -> None:
     rclpy = pytest.importorskip('rclpy')
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
     from std_srvs.srv import SetBool, Trigger
-    domain = 139
     make_bag(tmp_path / 'orig', 200, topics=('/a',))
     play = player(domain, str(tmp_path / 'orig'), '--start-paused')
     ctx = rclpy.Context()
@@ -119,21 +120,25 @@ def _bad_bags(tmp: Path) -> dict[str, Path]:
     (tmp / 'foreign' / 'metadata.yaml').write_text('hello: [1, 2]\n')
     (tmp / 'zip.mcap').write_bytes(b'PK\x03\x04' + bytes(500))
     (tmp / 'plain').mkdir()
+    with BagWriter(tmp / 'custom') as bag:  # a type this machine has no Python package for
+        c = bag.add_connection('/thing', 'my_msgs/msg/Thing', msgdef='int32 x\n', type_hash='RIHS01_' + '1' * 64)
+        bag.write(c, 0, b'\x00\x01\x00\x00\x07\x00\x00\x00')
     return {'missing': tmp / 'nope', 'truncated': tmp / 'cut', 'foreign metadata': tmp / 'foreign',
-            'foreign file': tmp / 'zip.mcap', 'no metadata': tmp / 'plain'}
+            'foreign file': tmp / 'zip.mcap', 'no metadata': tmp / 'plain', 'unknown type': tmp / 'custom'}
 
 
-def test_bad_bags_give_one_line_and_exit_1(tmp_path: Path) -> None:
+def test_bad_bags_give_one_line_and_exit_1(tmp_path: Path, domain: int) -> None:
     expected = {'missing': 'does not exist', 'truncated': 'truncated or damaged',
                 'foreign metadata': 'not rosbag2 metadata', 'foreign file': 'truncated or damaged',
-                'no metadata': 'no metadata.yaml'}
-    procs = {k: player(140, str(p)) for k, p in _bad_bags(tmp_path).items()}
+                'no metadata': 'no metadata.yaml', 'unknown type': 'not installed for Python'}
+    procs = {k: player(domain, str(p)) for k, p in _bad_bags(tmp_path).items()}
     for k, proc in procs.items():
         assert proc.p.wait(30) == 1, (k, proc.err)
         proc.stop()
-        assert len(proc.err) == 1, (k, proc.err)
-        assert proc.err[0].startswith('bag_player: ') and expected[k] in proc.err[0], (k, proc.err)
-    none = player(140)
+        errors = [line for line in proc.err if not line.startswith('[WARN]')]  # the skip warning is logged
+        assert len(errors) == 1, (k, proc.err)
+        assert errors[0].startswith('bag_player: ') and expected[k] in errors[0], (k, proc.err)
+    none = player(domain)
     assert none.p.wait(30) == 2 and none.err == ['bag_player: no bag given: bag_player BAG (or -p bag:=PATH)']
     none.stop()
 
@@ -148,8 +153,7 @@ def recorded(path: Path, topic: str) -> int:
     return t.message_count if t else 0
 
 
-def test_loop_offset_filter_delay_and_clock(tmp_path: Path) -> None:
-    domain = 137
+def test_loop_offset_filter_delay_and_clock(tmp_path: Path, domain: int) -> None:
     make_bag(tmp_path / 'orig', 200, topics=('/a', '/b'))  # bag time 5.000 .. 5.199 s
     play = player(domain, str(tmp_path / 'orig'), '--loop', '--start-offset', '0.1', '--topics', '/a',
                   '--delay', '0.2', '--clock', '100', '--wait-for-subscribers', '1')
@@ -165,6 +169,7 @@ def test_loop_offset_filter_delay_and_clock(tmp_path: Path) -> None:
     finally:
         play.stop()
         rec.stop()
+    assert play.lines[-1].startswith('played ')  # the report also ends a looped run stopped by SIGINT
     got = by_topic(tmp_path / 'copy')
     assert '/b' not in got  # filtered out
     values = [v for _, v in got['/a']]

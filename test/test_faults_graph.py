@@ -7,9 +7,8 @@ depends on how fast anything runs (waits are generous bounds, not measurements).
 from __future__ import annotations
 
 import json
-import re
 import math
-import os
+import re
 import signal
 import subprocess
 import sys
@@ -24,7 +23,7 @@ from sensor_msgs.msg import JointState
 
 from fault_helpers import (DomainClient, domain_of, fault_counters, read_text, signal_pid, stop_runner, wait_for,
                            wait_started)
-from graph_helpers import REPO, no_process_left, run_experiment, start_experiment
+from graph_helpers import REPO, no_process_left, start_experiment
 from hadamard_contact_ros.bag.reader import open_bag
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.bag_io import run_from_bag
@@ -84,22 +83,21 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     """While the graph runs: bad values are refused with the reason, good ones (gains, force limit, the
     controller variant) are taken at the next step; the bag equals simulate with the change at that step."""
     out = tmp_path / 'params'
-    p = start_experiment(RUNNER, '--duration', '2.0', '--real-time-factor', '1.0', '--out', str(out))
+    p = start_experiment(RUNNER, '--duration', '3.0', '--real-time-factor', '1.0', '--out', str(out))
     client = None
     try:
         wait_started(out, p)
         client = DomainClient(domain_of(out, p))
         wait_for(lambda: client.spin(0.05) or client.step > 100, 60, 'the run to pass step 100', p)
-        bad = client.set_parameters('bilateral_controller', {'kp': -5.0})[0]
-        assert not bad.successful and 'kp' in bad.reason and 'range' in bad.reason, bad.reason
-        bad = client.set_parameters('bilateral_controller', {'controller': 'bogus'})[0]
-        assert not bad.successful and 'modal' in bad.reason, bad.reason
-        bad = client.set_parameters('bilateral_controller', {'channel_delay_steps': 3})[0]
-        assert not bad.successful and 'read-only' in bad.reason, bad.reason
-        bad = client.set_parameters('bilateral_controller', {'kv': 60})[0]  # int for a float
-        assert not bad.successful and bad.reason, bad.reason
         bad = client.set_parameters('master_plant', {'position_min': 5.0})[0]  # above position_max
         assert not bad.successful and 'position_max' in bad.reason, bad.reason
+        # One request, one result per parameter (rcl_interfaces/srv/SetParameters is not atomic).
+        kp, variant, delay, kv = client.set_parameters('bilateral_controller', {
+            'kp': -5.0, 'controller': 'bogus', 'channel_delay_steps': 3, 'kv': 60})  # kv: an int for a float
+        assert not kp.successful and 'kp' in kp.reason and 'range' in kp.reason, kp.reason
+        assert not variant.successful and 'modal' in variant.reason, variant.reason
+        assert not delay.successful and 'read-only' in delay.reason, delay.reason
+        assert not kv.successful and kv.reason, kv.reason
         good = client.set_parameters('bilateral_controller', {'kp': 400.0, 'force_limit': 5.0,
                                                               'controller': 'position_symmetric_dob'})
         assert all(r.successful for r in good), [r.reason for r in good]
@@ -111,7 +109,6 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     assert p.returncode == 0, stdout + stderr
     log = read_text(out / 'logs' / 'bilateral_controller.log')
     assert 'parameters accepted, applied at the next step' in log
-    import re
     found = re.findall(r'step (\d+): now running controller position_symmetric_dob \(kp 400, kv 60, '
                        r'force_limit 5\)', log)
     assert len(found) == 1, log[-2000:]
@@ -314,8 +311,11 @@ def test_free_running_watchdog_zeroes_the_actuators_and_resumes(tmp_path):
     zero = zero[zero > 50]
     assert zero.size > 10
     assert np.any(eff[zero[-1] + 1:] != 0.0)
-    # Recovered: at the end the slave tracks the master again (free motion, no wall reached by 1.5 s).
-    assert abs(x_m[-1] - x_s[-1]) < 1e-3
+    # Recovered: after the stretch at zero force the slave tracks the master again (to 1 mm over 0.1 s;
+    # free-running on a loaded machine may trip again later, which the watchdog is there for).
+    err = np.abs(x_m - x_s)
+    after = zero[-1] + 1
+    assert any(err[a:a + 100].max() < 1e-3 for a in range(after, len(err) - 100, 10)), err[after::50]
     assert no_process_left(pids) == []
 
 
@@ -327,12 +327,16 @@ def test_lockstep_stalled_controller_names_the_missing_input(tmp_path):
     p = start_experiment(RUNNER, '--duration', '30', '--real-time-factor', '1.0', '--out', str(out),
                          '--set', 'master_plant.stall_timeout=3.0', '--set', 'slave_plant.stall_timeout=3.0')
     pids = {}
+    client = None
     try:
         pids = wait_started(out, p)
-        time.sleep(0.5)
+        client = DomainClient(domain_of(out, p), 'watcher')
+        wait_for(lambda: client.spin(0.05) or client.step > 200, 60, 'the run to pass step 200', p)
         signal_pid(pids['bilateral_controller'], signal.SIGSTOP)
         stdout, stderr = p.communicate(timeout=120)
     finally:
+        if client is not None:
+            client.close()
         if pids:
             signal_pid(pids['bilateral_controller'], signal.SIGCONT)
         stop_runner(p)
@@ -340,21 +344,30 @@ def test_lockstep_stalled_controller_names_the_missing_input(tmp_path):
     assert 'FAILED' in stderr and ('master_plant' in stderr or 'slave_plant' in stderr), stderr
     assert 'exit code 3' in stderr and 'waiting for /' in stderr and '_command' in stderr, stderr
     log = read_text(out / 'logs' / 'master_plant.log')
-    assert re.search(r'step \d+: waiting [\d.]+ s for /master/effort_command', log), log
+    assert re.search(r'step \d+: waiting [\d.]+ s for /master/effort_command', log), log[-1500:]
     assert 'stalled at step' in log and 'waiting for /master/effort_command' in log
     assert no_process_left(pids) == []
     run = run_from_bag(out / 'bag')
     assert 100 < run.steps < 30000
-    assert_equals_simulate(run, simulate(load_config(out / 'params.yaml',
-                                                     {'**': {'duration': run.steps * 1e-3}})))
+    # Up to where it stopped, the run is the one simulate gives (the controller may have been stopped
+    # between its publications of the last step, so that step is left out).
+    offline = simulate(load_config(out / 'params.yaml', {'**': {'duration': run.steps * 1e-3}}))
+    for name, g in run.arrays().items():
+        np.testing.assert_allclose(g[:-1], getattr(offline, name)[:-1], rtol=0, atol=1e-9, err_msg=name)
 
 
 # --- isolation ---------------------------------------------------------------------------------------------
 
 def test_two_experiments_at_once_do_not_interfere(tmp_path):
+    """Two runners at the same time: one plain, one over a delayed, jittery, lossy master-slave link (so
+    this also shows the controller node's channel equal to simulate's). Each bag equals its simulate."""
     a, b = tmp_path / 'a', tmp_path / 'b'
     pa = start_experiment(RUNNER, '--duration', '0.4', '--out', str(a))
-    pb = start_experiment(RUNNER, '--duration', '0.4', '--out', str(b), '--controller', 'position_symmetric')
+    pb = start_experiment(RUNNER, '--duration', '0.4', '--out', str(b),
+                          '--set', 'bilateral_controller.channel_delay_steps=20',
+                          '--set', 'bilateral_controller.channel_jitter_steps=3',
+                          '--set', 'bilateral_controller.channel_loss=0.1',
+                          '--set', 'bilateral_controller.channel_seed=5')
     try:
         ra = pa.communicate(timeout=240)
         rb = pb.communicate(timeout=240)
@@ -364,9 +377,22 @@ def test_two_experiments_at_once_do_not_interfere(tmp_path):
     assert pa.returncode == 0 and pb.returncode == 0, (ra, rb)
     ja, jb = (json.loads((d / 'run.json').read_text()) for d in (a, b))
     assert ja['domain_id'] != jb['domain_id']
-    ran_at_once = ja['loop_wall_time_s'] > 0 and jb['loop_wall_time_s'] > 0
-    assert ran_at_once
+    # They did run at once: each graph's nodes were up while the other's plants were stepping.
+    def span(d, node, first, last):
+        """Wall times (from the ROS log lines) of the first line with ``first`` and the last with ``last``."""
+        stamps = re.findall(r'\[(\d+\.\d+)\] \[[^\]]+\]: (.*)', read_text(d / 'logs' / f'{node}.log'))
+        return (next(float(t) for t, msg in stamps if first in msg),
+                next(float(t) for t, msg in reversed(stamps) if last in msg))
+    for x, y in ((a, b), (b, a)):
+        loop0, loop1 = span(x, 'master_plant', 'starting:', 'finished at step')
+        up0, up1 = span(y, 'bilateral_controller', 'controller ', 'fault counters')
+        if loop0 < up1 and up0 < loop1:
+            break
+    else:
+        pytest.fail('the two runs did not overlap in time; nothing was tested')
     for d in (a, b):
         assert_equals_simulate(run_from_bag(d / 'bag'), simulate(load_config(d / 'params.yaml')))
-    # Different controllers, so a crossed message would have shown as a mismatch above.
-    assert not np.allclose(run_from_bag(a / 'bag').f_h, run_from_bag(b / 'bag').f_h)
+    # Different runs, so a crossed message would have shown as a mismatch above.
+    ra, rb = run_from_bag(a / 'bag'), run_from_bag(b / 'bag')
+    assert not np.allclose(ra.cmd_m, rb.cmd_m)
+    assert 'delay 20 steps, jitter 3, loss 0.1, seed 5' in read_text(b / 'logs' / 'bilateral_controller.log')

@@ -19,7 +19,7 @@ Every option is also a ROS parameter of the same name (``bag``, ``rate``, ``loop
   is the dynamic parameter ``rate`` (``ros2 param set /bag_player rate 2.0``, i.e. the standard
   rcl_interfaces/srv/SetParameters service).
 * At the end it prints ``played N messages in W s (rate R): late max A ms, p99 B ms, median C ms`` and exits 0
-  (``--loop`` plays until SIGINT). A missing, truncated or foreign bag prints one line
+  (``--loop`` plays until SIGINT, and prints the line then). A missing, truncated or foreign bag prints one line
   ``bag_player: ...`` on stderr and exits 1.
 """
 
@@ -36,10 +36,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import SetBool, Trigger
 
+from hadamard_contact_ros.bag.cli_args import overrides
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.bag.playback import Lateness, PlayClock
 from hadamard_contact_ros.bag.reader import BagReader, RawMessage
@@ -77,6 +77,10 @@ class PlayerParams:
                               unit='MB', low=0.0, read_only=True)
 
 
+_CLI_NAMES = ('bag', 'rate', 'loop', 'start_offset', 'topics', 'regex', 'exclude_topics', 'exclude_regex', 'delay',
+              'clock', 'clock_topics', 'qos_depth', 'wait_for_subscribers', 'wait_timeout', 'start_paused')
+
+
 def add_cli(parser: argparse.ArgumentParser) -> None:
     """Plain CLI options, before ``--ros-args``; each overrides the parameter of the same name."""
     parser.add_argument('bag', nargs='?', help='bag directory or .mcap/.db3 file')
@@ -97,21 +101,6 @@ def add_cli(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--start-paused', action='store_true', default=None)
 
 
-def _overrides(opts: argparse.Namespace | None) -> list[Parameter]:
-    out = []
-    for name in ('bag', 'rate', 'loop', 'start_offset', 'topics', 'regex', 'exclude_topics', 'exclude_regex',
-                 'delay', 'clock', 'clock_topics', 'qos_depth', 'wait_for_subscribers', 'wait_timeout',
-                 'start_paused'):
-        v = getattr(opts, name, None) if opts is not None else None
-        if v is None:
-            continue
-        if isinstance(v, list):
-            out.append(Parameter(name, Parameter.Type.STRING_ARRAY, v))
-        else:
-            out.append(Parameter(name, value=v))
-    return out
-
-
 _END = object()
 
 
@@ -119,7 +108,7 @@ class BagPlayer(Node):
     """See the module doc."""
 
     def __init__(self, opts: argparse.Namespace | None = None) -> None:
-        super().__init__('bag_player', parameter_overrides=_overrides(opts))
+        super().__init__('bag_player', parameter_overrides=overrides(opts, _CLI_NAMES))
         self._params = DeclaredParams(self, PlayerParams)
         p: PlayerParams = self._params.value
         self.p = p
@@ -145,13 +134,20 @@ class BagPlayer(Node):
         if not self.topics:
             raise StartupError(f'no topic of {p.bag} is selected; the bag has: {", ".join(sorted(info.topics))}')
         self.pubs: dict[str, Any] = {}
+        skipped = []
         for t in self.topics:
             ti = info.topics[t]
             try:
                 cls = message_class(ti.msgtype)
-            except BagError as e:
-                raise StartupError(f'cannot play {t}: {e}') from None
+            except BagError as e:  # as rosbag2 does: play the others, say which were left out and why
+                self.get_logger().warning(f'not playing {t}: {e}')
+                skipped.append(t)
+                continue
             self.pubs[t] = self.create_publisher(cls, t, offer_qos(ti.offered_qos_profiles, p.qos_depth))
+        if not self.pubs:
+            raise StartupError(f'no topic of {p.bag} can be played: the message types of '
+                               f'{", ".join(skipped)} are not installed for Python')
+        self.topics = list(self.pubs)
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK) if (p.clock or p.clock_topics) else None
         self.clock_topics = set(p.clock_topics)
         self._clock_msg = ClockMsg()
@@ -173,6 +169,8 @@ class BagPlayer(Node):
                 raise StartupError(str(e)) from None
         # The playback thread must get the GIL back quickly from the executor and the prefetch thread.
         sys.setswitchinterval(0.0002)
+        self._t0: float | None = None
+        self._reported = False
         self._thread = threading.Thread(target=self._run, name='playback', daemon=True)
         self._thread.start()
 
@@ -236,15 +234,16 @@ class BagPlayer(Node):
         try:
             if not self._wait_subscribers():
                 return
-            if self.p.delay:
-                self.clock.wait(self.clock.wall() + int(self.p.delay * 1e9), self.p.delay)
-            t0 = time.monotonic()
+            end = self.clock.wall() + int(self.p.delay * 1e9)
+            while self.clock.wall() < end and not self.clock.stopped:  # wait() wakes early on any change
+                self.clock.wait(end, self.p.delay)
+            self._t0 = time.monotonic()
             while not self.clock.stopped:
                 self._play_once()
                 if not self.p.loop:
                     break
             if not self.clock.stopped:
-                self._report(time.monotonic() - t0)
+                self._report()
             self.done = True
         except BagError as e:
             print(f'bag_player: {e}', file=sys.stderr, flush=True)
@@ -309,14 +308,18 @@ class BagPlayer(Node):
             self.pubs[m.topic].publish(m.data)
             self.played += 1
 
-    def _report(self, wall_s: float) -> None:
+    def _report(self) -> None:
+        if self._reported or self._t0 is None:
+            return
+        self._reported = True
         mx, p99, med = self.lateness.summary()
-        print(f'played {self.played} messages in {wall_s:.3f} s (rate {self.clock.rate:g}): '
+        print(f'played {self.played} messages in {time.monotonic() - self._t0:.3f} s (rate {self.clock.rate:g}): '
               f'late max {mx:.3f} ms, p99 {p99:.3f} ms, median {med:.3f} ms', flush=True)
 
     def close(self) -> None:
         self.clock.stop()
         self._thread.join(timeout=2.0)
+        self._report()  # also when stopped by a signal (e.g. a --loop run)
         self.reader.close()
 
 

@@ -1,7 +1,9 @@
 """``bag_recorder``: record topics to a rosbag2 bag (mcap or sqlite3), losing nothing.
 
-Run: ``bag_recorder --ros-args -p topics:="['/master/state', '/slave/state']" -p bag_name:=run1``
-(or ``-p all_topics:=true``, ``-p regex:='^/(master|slave)/'``, ``-p use_sim_time:=true``).
+Run: ``bag_recorder -o runs/run1 /master/state /slave/state`` (``-a`` for all, ``-e REGEX``, ``-x REGEX``,
+``-s sqlite3``, ``--compression-format zstd``, ``-b BYTES``, ``-d S``, ``--wait-for-topics ...``), or the same
+as parameters: ``bag_recorder --ros-args -p topics:="['/master/state']" -p bag_name:=run1
+-p use_sim_time:=true``. A CLI option overrides its parameter.
 
 * Discovery polls the graph every ``discovery_period`` s (as rosbag2 does) and subscribes to each selected
   topic once it has a publisher, with ``raw=True`` (the CDR bytes go to the bag untouched), KEEP_ALL
@@ -13,12 +15,14 @@ Run: ``bag_recorder --ros-args -p topics:="['/master/state', '/slave/state']" -p
 * Ready line: once every topic of ``wait_for_topics`` is subscribed and matched to a publisher (at once
   if the list is empty, after the first discovery pass), it prints ``recording N topics to PATH`` on
   stdout (and touches ``ready_file`` if set). Experiment scripts wait for it before starting the plants.
-* Loss: message-lost events of the middleware are counted and reported; the final line is
+* Loss: the middleware's message-lost status of each subscription is polled at every flush and at the
+  end, counted and reported; the final line is
   ``recorded M messages on N topics to PATH (lost L)``.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from dataclasses import dataclass
@@ -27,11 +31,12 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import QoSSubscriptionEventType, SubscriptionEventCallbacks
 from rclpy.node import Node
+from rclpy.qos import qos_policy_name_from_kind
 
+from hadamard_contact_ros.bag.cli_args import overrides
 from hadamard_contact_ros.bag.errors import BagError
-from hadamard_contact_ros.ros.sweep import sweep
 from hadamard_contact_ros.bag.ros_types import ensure_definition, message_class, qos_to_dict, request_qos
 from hadamard_contact_ros.bag.topic_filter import TopicFilter
 from hadamard_contact_ros.bag.writer import BagWriter, Connection
@@ -39,6 +44,7 @@ from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.spec import param
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.runtime import StartupError, main_of
+from hadamard_contact_ros.ros.sweep import sweep
 
 
 @dataclass(frozen=True)
@@ -69,11 +75,48 @@ class RecorderParams:
                                     high=60.0)
 
 
+def add_cli(parser: argparse.ArgumentParser) -> None:
+    """``ros2 bag record``-like options before ``--ros-args``; each overrides its parameter."""
+    parser.add_argument('topics', nargs='*', help='topics to record')
+    parser.add_argument('-a', '--all', dest='all_topics', action='store_true', default=None)
+    parser.add_argument('-e', '--regex')
+    parser.add_argument('-x', '--exclude-regex')
+    parser.add_argument('--exclude-topics', nargs='+')
+    parser.add_argument('--include-hidden-topics', action='store_true', default=None)
+    parser.add_argument('-o', '--output', help='bag directory to create (sets output_dir and bag_name)')
+    parser.add_argument('-s', '--storage', choices=('mcap', 'sqlite3'))
+    parser.add_argument('--compression-format', dest='compression', choices=('none', 'zstd'))
+    parser.add_argument('--compression-mode', choices=('chunk', 'message', 'file'))
+    parser.add_argument('-b', '--max-bag-size', type=int, metavar='BYTES')
+    parser.add_argument('-d', '--max-bag-duration', type=float, metavar='S')
+    parser.add_argument('--wait-for-topics', nargs='+')
+    parser.add_argument('--ready-file')
+    parser.add_argument('--ready-timeout', type=float, metavar='S')
+    parser.add_argument('--flush-period', type=float, metavar='S')
+
+
+_CLI_NAMES = ('topics', 'all_topics', 'regex', 'exclude_regex', 'exclude_topics', 'include_hidden_topics',
+              'output_dir', 'bag_name', 'storage', 'compression', 'compression_mode', 'max_bag_size',
+              'max_bag_duration', 'wait_for_topics', 'ready_file', 'ready_timeout', 'flush_period')
+
+
+def _cli_overrides(opts: argparse.Namespace | None) -> list:
+    if opts is None:
+        return []
+    opts = argparse.Namespace(**vars(opts))
+    if not opts.topics:
+        opts.topics = None  # no positional topics: keep the parameter
+    if opts.output:
+        out = Path(opts.output)
+        opts.output_dir, opts.bag_name = str(out.parent), out.name
+    return overrides(opts, _CLI_NAMES)
+
+
 class BagRecorder(Node):
     """See the module doc."""
 
-    def __init__(self) -> None:
-        super().__init__('bag_recorder')
+    def __init__(self, opts: argparse.Namespace | None = None) -> None:
+        super().__init__('bag_recorder', parameter_overrides=_cli_overrides(opts))
         self.p: RecorderParams = DeclaredParams(self, RecorderParams).value
         p = self.p
         resolve = self.resolve_topic_name
@@ -104,9 +147,10 @@ class BagRecorder(Node):
         self._started = time.monotonic()
         self._last_wait_note = self._started
         self._subs: dict[str, Any] = {}
-        self._matched: dict[str, int] = {}
+        self._lost_handlers: list[tuple[str, Any]] = []
         self._skipped: set[str] = set()
         self._clock = self.get_clock()
+        self._sim_time = self._clock.ros_time_is_active
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(p.discovery_period, self._discover, clock=steady)
         self.create_timer(p.flush_period, self._flush, clock=steady)
@@ -140,28 +184,46 @@ class BagRecorder(Node):
             type_hash = None  # middleware gave none: compute it
         conn = self.bag.add_connection(name, msgtype, [qos_to_dict(q) for q in offers], type_hash,
                                        msgdef=ensure_definition(msgtype))
-        self._matched[name] = 0
-        events = SubscriptionEventCallbacks(message_lost=lambda ev, t=name: self._on_lost(t, ev),
-                                            matched=lambda ev, t=name: self._on_matched(t, ev))
-        self._subs[name] = self.create_subscription(cls, name, lambda data, c=conn: self._on_message(c, data),
-                                                    request_qos(offers), raw=True, event_callbacks=events)
+        events = SubscriptionEventCallbacks(message_lost=lambda ev: None)
+        sub = self.create_subscription(cls, name, lambda data, c=conn: self._on_message(c, data),
+                                       request_qos(offers), raw=True, event_callbacks=events)
+        # The event statuses (message lost, and rclpy's default incompatible QoS/type handlers) are polled
+        # in the flush timer instead of being left to the executor: under a flood the EventsExecutor
+        # (rclpy 7.1) kept re-dispatching message_lost with no change and never returned from spin_once,
+        # so the recorder hung on SIGINT.
+        for handler in sub.event_handlers:
+            self.remove_waitable(handler)
+            self._lost_handlers.append((name, handler))
+        self._subs[name] = sub
         self.get_logger().info(f'subscribed to {name} ({msgtype})')
 
-    def _on_matched(self, topic: str, ev: Any) -> None:
-        self._matched[topic] = int(ev.current_count)
-
-    def _on_lost(self, topic: str, ev: Any) -> None:
-        n = int(ev.total_count_change)
-        if n <= 0:  # the EventsExecutor also delivers events without a change
-            return
-        self.lost += n
-        self.get_logger().error(f'{topic}: the middleware reports {n} message(s) lost ({self.lost} in all)')
+    def _poll_lost(self) -> None:
+        """Take each subscription's event statuses: count lost messages, warn about incompatibilities."""
+        for topic, handler in self._lost_handlers:
+            handler._ready_to_take_data = True  # take the status now (rcl_take_event), ready or not
+            try:
+                ev = handler.take_data()
+            except Exception:  # noqa: BLE001 - a status we cannot read must not stop the recording
+                continue
+            n = int(getattr(ev, 'total_count_change', 0) or 0)
+            if n <= 0:
+                continue
+            kind = handler.event_type
+            if kind == QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST:
+                self.lost += n
+                self.get_logger().error(f'{topic}: the middleware reports {n} message(s) lost '
+                                        f'({self.lost} in all)')
+            elif kind == QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_INCOMPATIBLE_QOS:
+                policy = qos_policy_name_from_kind(ev.last_policy_kind)
+                self.get_logger().error(f'{topic}: a publisher offers QoS incompatible with the recording '
+                                        f'({policy}); its messages are NOT recorded')
+            elif kind == QoSSubscriptionEventType.RCL_SUBSCRIPTION_INCOMPATIBLE_TYPE:
+                self.get_logger().error(f'{topic}: a publisher has another type; its messages are NOT recorded')
 
     def _check_ready(self) -> None:
         if self.ready:
             return
-        missing = [t for t in self.wait_for
-                   if not (self._matched.get(t, 0) > 0 or (t in self._subs and self._subs[t].get_publisher_count()))]
+        missing = [t for t in self.wait_for if not (t in self._subs and self._subs[t].get_publisher_count())]
         if not missing:
             self.ready = True
             print(f'recording {len(self._subs)} topics to {self.path}', flush=True)
@@ -180,8 +242,10 @@ class BagRecorder(Node):
 
     # -- data --------------------------------------------------------------------------------------------
     def _on_message(self, conn: Connection, data: bytes) -> None:
+        # The ROS clock is the system clock unless sim time is active; time_ns() is 40x cheaper than now().
+        t = self._clock.now().nanoseconds if self._sim_time else time.time_ns()
         try:
-            self.bag.write(conn, self._clock.now().nanoseconds, data)
+            self.bag.write(conn, t, data)
         except (BagError, OSError) as e:
             self._fail(f'cannot write to {self.path}: {e}')
             return
@@ -194,8 +258,10 @@ class BagRecorder(Node):
             self.swept += sweep(self)
 
     def _flush(self) -> None:
+        self._sim_time = self._clock.ros_time_is_active  # use_sim_time may be switched at run time
         if self.bag.closed:
             return
+        self._poll_lost()
         try:
             self.bag.flush()
         except (BagError, OSError) as e:
@@ -214,6 +280,11 @@ class BagRecorder(Node):
     def close(self) -> None:
         if self.bag.closed:
             return
+        self._sweep()  # whatever is still queued in the readers goes into the bag too
+        self._poll_lost()
+        for _, handler in self._lost_handlers:  # destroy_node() expects to find them among the waitables
+            self.add_waitable(handler)
+        self._lost_handlers.clear()
         if self.lost:
             self.bag.custom_data['messages_lost'] = str(self.lost)
         self.bag.close()
@@ -223,7 +294,7 @@ class BagRecorder(Node):
               f'(lost {self.lost})', flush=True)
 
 
-main = main_of(BagRecorder, drain_on_signal=True, prog='bag_recorder')
+main = main_of(BagRecorder, extra=add_cli, drain_on_signal=True, prog='bag_recorder')
 
 if __name__ == '__main__':
     main()
