@@ -15,4 +15,10 @@ Modules, in the order a step uses them:
   (ControllerState, command, Diagnostics)``; ``icem=True`` ICEM, ``False`` the position baseline.
 * :mod:`.simulate` - ``simulate(FootSimConfig) -> FootResult`` (both feet, lockstep order).
 * :mod:`.metrics`, :mod:`.figures`, :mod:`.cli` - landing metrics, Figs. 6-8, the offline command.
+
+The node graph on top of it (``docs/paddle_foot.md``): :mod:`.topics` (names, types, layout), :mod:`.config`
+(the params file as the nodes read it), :mod:`.bag_io` (a run as bag messages and back, by stamp),
+:mod:`.analysis` (metrics.json and figures of a run or a bag); the nodes are
+``sim_nodes/paddle_foot_plant.py`` and ``hadamard_contact_ros/nodes/icem_controller.py``, the runner
+``hadamard_contact_ros/experiment/paddle_foot.py``.
 """
