@@ -216,6 +216,22 @@ def test_malformed_foot_inputs_are_rejected_and_counted(foot_nodes):
     assert counters['rejected'] == total and counters['answered'] == 1
 
 
+def test_run_time_parameter_changes(foot_nodes):
+    """Gains may change at run time (taken at the next step); the walk, the model and the terrain may not."""
+    from rclpy.parameter import Parameter
+    plant, ctrl = foot_nodes['plant'], foot_nodes['controller']
+    for node, name, value in ((plant, 'terrain.height_error', 0.01), (plant, 'walking.steps', 3),
+                              (plant, 'plant.foot_mass', 2.0), (ctrl, 'walking.step_length', 0.3),
+                              (ctrl, 'controller.control_period', 0.002)):
+        r = node.set_parameters([Parameter(name, value=value)])[0]
+        assert not r.successful and 'cannot change at run time' in r.reason, (name, r.reason)
+    r = ctrl.set_parameters([Parameter('controller.kp', value=-5.0)])[0]
+    assert not r.successful and 'controller.kp' in r.reason, r.reason   # rclpy's range check
+    r = ctrl.set_parameters([Parameter('controller.kp', value=3000.0)])[0]
+    assert r.successful and ctrl.params.value.kp == 2500.0   # pending until the next step
+    assert ctrl.params.take_pending() and ctrl.params.value.kp == 3000.0
+
+
 BAD_STARTUP = {
     'paddle_foot_plant': ('terrain.terrain', 'lava'),
     'icem_controller': ('controller.kp', '-1.0'),
