@@ -106,8 +106,11 @@ def test_analyze_reads_the_graph_bag(both_run, tmp_path):
     assert got['summary'] == ran['summary'] and got['per_landing'] == ran['per_landing']
     assert (tmp_path / 'a' / 'figures' / 'modes_icem.png').exists()
     assert (tmp_path / 'a' / 'compare' / 'figures' / 'landing1_compare.png').exists()
-    # the bag alone says which run it holds (the nodes' /foot/parameters), params.yaml or not
-    res = result_from_bag(bag)
+    # the bag alone says which run it holds (the nodes' /foot/parameters), without the params.yaml beside it
+    import shutil
+    alone = tmp_path / 'alone' / 'bag'
+    shutil.copytree(bag, alone)
+    res = result_from_bag(alone)
     assert res.config == load_config(both_run / 'icem' / 'params.yaml')
 
 
