@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import time
 
 import numpy as np
@@ -91,28 +93,33 @@ def test_killed_node_fails_loudly_and_leaves_readable_bag(tmp_path):
     out = tmp_path / 'killed'
     p = start_experiment(RUNNER, '--duration', '30', '--real-time-factor', '1.0', '--out', str(out))
     pids_file = out / 'logs' / 'pids.json'
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        if pids_file.exists() and 'slave_plant' in json.loads(pids_file.read_text()):
-            log = (out / 'logs' / 'master_plant.log')
-            if log.exists() and 'starting' in log.read_text():
-                break
+    deadline = time.monotonic() + 120
+    # Kill once the bag holds a few hundred steps (it is flushed every 0.25 s and readable while written).
+    while time.monotonic() < deadline and p.poll() is None:
+        if pids_file.exists() and 'slave_plant' in json.loads(pids_file.read_text()) and _recorded(out / 'bag') > 3000:
+            break
         time.sleep(0.1)
     else:
         p.kill()
-        pytest.fail('the graph did not start')
-    time.sleep(1.0)
+        pytest.fail(f'the graph did not get going: {p.communicate()}')
     pids = json.loads(pids_file.read_text())
-    import os
-    import signal
     os.kill(pids['bilateral_controller'], signal.SIGKILL)
     stdout, stderr = p.communicate(timeout=120)
     assert p.returncode == 1, stdout + stderr
     assert 'bilateral_controller' in stderr and 'FAILED' in stderr
     assert no_process_left(pids) == []
     run = run_from_bag(out / 'bag')
-    assert 100 < run.steps < 30000
+    assert 200 < run.steps < 30000
     assert np.all(np.isfinite(run.x_m))
+
+
+def _recorded(bag) -> int:
+    from hadamard_contact_ros.bag.errors import BagError
+    from hadamard_contact_ros.bag.reader import bag_info
+    try:
+        return bag_info(bag).message_count
+    except BagError:
+        return 0
 
 
 def test_graph_bag_reads_with_the_independent_mcap_reader(lockstep_run):
