@@ -150,3 +150,12 @@ def stop(popen, grace: float = 5.0) -> int | None:
 
 def fmt(v: float, nd: int = 3) -> str:
     return f'{v:.{nd}f}' if isinstance(v, float) else str(v)
+
+
+def sigterm_raises() -> None:
+    """SIGTERM (e.g. from ``timeout``) raises KeyboardInterrupt, so every ``finally`` stops its processes."""
+    import signal
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, handler)

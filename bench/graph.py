@@ -23,7 +23,7 @@ from pathlib import Path
 
 import yaml
 
-from bench.common import ProcSampler
+from bench.common import ProcSampler, sigterm_raises
 
 PLANTS = ('master_plant', 'slave_plant')
 
@@ -86,7 +86,7 @@ def run(mode: str = 'lockstep', duration: float = 3.0, executor: str = 'events',
             for s in specs:
                 if s.name not in finishing:
                     sup.start(s.name, s.argv())
-            if record:
+            if record and not all_in_one:  # as the runner: all in one, the graph itself has the topics
                 sup.wait_for_line(B.RECORDER, 'recording', timeout=60.0)
             for s in specs:
                 if s.name in finishing:
@@ -167,9 +167,16 @@ def main(argv=None) -> None:
     ap.add_argument('--keep', type=Path, default=None, help='keep logs and bag in this folder')
     ap.add_argument('--profile', default=None, help='py-spy these nodes (comma separated); needs --keep')
     a = ap.parse_args(argv)
+    sigterm_raises()
     r = run(a.mode, a.duration, a.executor, a.recorder, a.storage, a.set, a.real_time_factor, keep=a.keep,
             profile=a.profile, patch=a.patch)
     print(json.dumps(r, indent=1))
+    t = r['timing'].get('master_plant', {})
+    if a.mode == 'free_running':
+        pm = t.get('period_ms', {})
+        print(f"free-running master period median {pm.get('median', 0):.3f} p99 {pm.get('p99', 0):.3f} max "
+              f"{pm.get('max', 0):.3f} ms; late steps {t.get('late_steps')} of {t.get('steps')}, skipped periods "
+              f"{t.get('skipped_periods')}")
     print(f"{a.mode} ({a.executor}, recorder {r['recorder']}): {r['steps']} steps at {r['steps_per_s']:.0f} steps/s, "
           f"real-time factor {r['real_time_factor']:.2f}; CPU per step " +
           ', '.join(f"{n} {p['cpu_us_per_step']:.0f}" for n, p in r['procs'].items()) +

@@ -17,7 +17,7 @@ import subprocess
 import sys
 import time
 
-from bench.common import PY, REPO, percentile, ros_env, stop
+from bench.common import PY, REPO, percentile, ros_env, sigterm_raises, stop
 
 
 def _spin(node, executor_kind: str, until) -> None:
@@ -144,6 +144,7 @@ def main(argv=None) -> None:
     ap.add_argument('--duration', type=float, default=5.0)
     ap.add_argument('--raw', action='store_true', help='serialized bytes in and out (no message conversion)')
     a = ap.parse_args(argv)
+    sigterm_raises()
     if a.role == 'echo':
         echo(a.executor, a.raw)
     elif a.role == 'ping':

@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench.common import PY, REPO, rss_mb, stop
+from bench.common import PY, REPO, rss_mb, sigterm_raises, stop
 
 PUBLISHER = REPO / 'test' / 'helpers' / 'publisher.py'
 
@@ -146,6 +146,7 @@ def main(argv=None) -> None:
     ap.add_argument('--soak-seconds', type=float, default=120.0)
     ap.add_argument('--soak-storage', choices=('mcap', 'sqlite3'), default='mcap')
     a = ap.parse_args(argv)
+    sigterm_raises()
     r = run(a.soak_seconds, a.soak_storage)
     for t in r['throughput']:
         print(f"recorder {t['storage']}: {t['lossless_messages_per_s']:.0f} messages/s written with no loss "
