@@ -15,9 +15,14 @@ EXECUTABLES = {
     'environment': 'sim_nodes.environment_node:main',
     'bilateral_controller': 'hadamard_contact_ros.nodes.bilateral_controller:main',
     'bilateral_graph': 'hadamard_contact_ros.nodes.all_in_one:main_bilateral',
+    'paddle_foot_plant': 'sim_nodes.paddle_foot_plant:main',
+    'icem_controller': 'hadamard_contact_ros.nodes.icem_controller:main',
+    'paddle_foot_graph': 'hadamard_contact_ros.nodes.all_in_one:main_paddle_foot',
     'simulate': 'hadamard_contact_ros.cli.simulate:main',
     'analyze': 'hadamard_contact_ros.cli.analyze:main',
+    'paddle_foot_simulate': 'hadamard_contact_ros.foot.cli:main',
     'bag_recorder': 'hadamard_contact_ros.bag.recorder_node:main',
+    'bag_player': 'hadamard_contact_ros.bag.player_node:main',
 }
 
 setup(

@@ -53,8 +53,11 @@ if [ $system_ros = 1 ]; then
 fi
 [ $want_test = 1 ] && reqs+=("-r" "$repo/requirements-test.txt")
 echo "setup_env: installing into $venv ..." >&2
-"${pip[@]}" "${reqs[@]}" >&2
-"${pip[@]}" --no-deps -e "$repo" >&2
+# (grep drops the "Location ... is ignored" noise some pip configurations print for every package)
+# (grep exits 1 when it passes no line, e.g. when pip printed only that noise: not a failure of pip's)
+quiet() { "$@" 2>&1 | { grep -v "^WARNING: Location '" >&2 || true; }; return "${PIPESTATUS[0]}"; }
+quiet "${pip[@]}" "${reqs[@]}"
+quiet "${pip[@]}" --no-deps -e "$repo"
 "$venv/bin/python" -c 'import rclpy, rosbags, numpy, scipy, matplotlib' >&2
 echo "$want_stamp $([ $want_test = 1 ] && echo test)" > "$stamp_file"
 echo "$venv/bin/python"

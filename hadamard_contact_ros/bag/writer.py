@@ -144,6 +144,9 @@ class BagWriter:
         self._msgtypes = {}
         for c in self.connections:
             self._declare(c)
+        # The file is complete from the start, with the rosbag2 metadata record filled in (a reader of an
+        # mcap without it assumes metadata version 8 and would misread v9 QoS strings).
+        self._file.flush(md.dump_inner(self.metadata(extra=[name])))
 
     def _declare(self, c: Connection) -> None:
         f = self._file
@@ -264,7 +267,8 @@ class BagWriter:
         start = min((s.start for s in stats if s.count), default=0)
         end = max((s.end for s in stats if s.count), default=0)
         per_conn = {c.id: sum(s.per_conn.get(c.id, 0) for s in stats) for c in self.connections}
-        mode = '' if self.mode in (CompressionMode.NONE, CompressionMode.CHUNK) else self.mode.value
+        # rosbag2 writes the mode upper-case (compression_mode_to_string: FILE, MESSAGE), none as ''.
+        mode = '' if self.mode in (CompressionMode.NONE, CompressionMode.CHUNK) else self.mode.value.upper()
         return {
             'version': md.VERSION,
             'storage_identifier': self.storage.value,

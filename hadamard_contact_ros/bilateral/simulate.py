@@ -16,6 +16,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from hadamard_contact_ros.bilateral import controller as ctl
+from hadamard_contact_ros.bilateral.channel import link_of
 from hadamard_contact_ros.bilateral.config import BilateralConfig
 from hadamard_contact_ros.bilateral.device import device_step, model_of
 from hadamard_contact_ros.bilateral.operator import hand_force
@@ -50,6 +51,9 @@ class BilateralRun:
     dis_diff: np.ndarray
     ext_sum: np.ndarray
     ext_diff: np.ndarray
+    ref_sum: np.ndarray
+    """Modal force reference before saturation (``/bilateral/saturation``); equals ``f_sum`` unless saturated."""
+    ref_diff: np.ndarray
 
     @property
     def steps(self) -> int:
@@ -60,30 +64,41 @@ class BilateralRun:
 
 
 OUTPUT_FIELDS = ('x_sum', 'x_diff', 'v_sum', 'v_diff', 'force_sum', 'force_diff', 'disturbance_sum',
-                 'disturbance_diff', 'external_sum', 'external_diff')
+                 'disturbance_diff', 'external_sum', 'external_diff', 'reference_sum', 'reference_diff')
 RUN_FIELDS = ('x_sum', 'x_diff', 'v_sum', 'v_diff', 'f_sum', 'f_diff', 'dis_sum', 'dis_diff', 'ext_sum',
-              'ext_diff')
+              'ext_diff', 'ref_sum', 'ref_diff')
 
 
-def _loop(n: int, ts: float, mm, ms, pm, ps, pc, po, pw):
+def _loop(n: int, ts: float, mm, ms, pm, ps, pc, po, pw, link=None, controller_changes=None):
     """The experiment's steps, the same for floats (one scenario) and arrays (a batch).
 
     Yields ``(state_k, outputs_k)`` for ``k = 0..n-1``, then ``(state_n, None)``: ``state`` is
     ``(x_m, v_m, applied_m, x_s, v_s, applied_s)``, ``outputs`` ``(f_h, f_e, cmd_m, cmd_s)`` followed by the
-    controller's :data:`OUTPUT_FIELDS`.
+    controller's :data:`OUTPUT_FIELDS`. The controller is on the slave side: with a ``link``
+    (:mod:`.channel`), the master's state reaches it through the uplink and its master command reaches the
+    master through the downlink. ``controller_changes`` maps a step to the parameters used from it on.
     """
     x_m, v_m, x_s, v_s = pm.initial_position, pm.initial_velocity, ps.initial_position, ps.initial_velocity
     a_m = a_s = 0.0 * x_m
     cs = ctl.ControllerState()
     sensor = pc.force_sensing == 'sensor'
     for k in range(n):
+        if controller_changes and k in controller_changes:
+            pc = controller_changes[k]
         f_h = hand_force(po, k * ts, x_m, v_m)
         f_e = wall_force(pw, x_s, v_s)
-        cs, o = ctl.step(pc, cs, x_m, v_m, x_s, v_s, f_h if sensor else None, f_e if sensor else None, a_m, a_s)
+        if link is None:
+            xm_c, vm_c, am_c, fh_c = x_m, v_m, a_m, f_h
+        else:
+            xm_c, vm_c, am_c, fh_c = link.uplink.deliver(k, (x_m, v_m, a_m, f_h))
+        cs, o = ctl.step(pc, cs, xm_c, vm_c, x_s, v_s, fh_c if sensor else None, f_e if sensor else None,
+                         am_c, a_s)
+        cmd_m = o.force_master if link is None else link.downlink.deliver(k, o.force_master)
         yield ((x_m, v_m, a_m, x_s, v_s, a_s),
-               (f_h, f_e, o.force_master, o.force_slave, o.x_sum, o.x_diff, o.v_sum, o.v_diff, o.force_sum,
-                o.force_diff, o.disturbance_sum, o.disturbance_diff, o.external_sum, o.external_diff))
-        x_m, v_m, a_m = device_step(mm, pm, x_m, v_m, o.force_master, f_h)
+               (f_h, f_e, cmd_m, o.force_slave, o.x_sum, o.x_diff, o.v_sum, o.v_diff, o.force_sum,
+                o.force_diff, o.disturbance_sum, o.disturbance_diff, o.external_sum, o.external_diff,
+                o.reference_sum, o.reference_diff))
+        x_m, v_m, a_m = device_step(mm, pm, x_m, v_m, cmd_m, f_h)
         x_s, v_s, a_s = device_step(ms, ps, x_s, v_s, o.force_slave, f_e)
     yield (x_m, v_m, a_m, x_s, v_s, a_s), None
 
@@ -96,13 +111,18 @@ def _run_of(ts: float, n: int, state: np.ndarray, out: np.ndarray) -> BilateralR
                         cmd_m=out[:, 2], cmd_s=out[:, 3], **cols)
 
 
-def simulate(cfg: BilateralConfig) -> BilateralRun:
-    """One scenario, on Python floats (fast for a single run)."""
+def simulate(cfg: BilateralConfig, controller_changes: dict | None = None) -> BilateralRun:
+    """One scenario, on Python floats (fast for a single run).
+
+    ``controller_changes`` maps a step to the :class:`ControllerParams` used from that step on: what a
+    run-time parameter change does to the node (it takes a change at its next step).
+    """
     n = cfg.steps
     ts = cfg.master.ts
     states, outs = [], []
+    link = link_of(cfg.controller)
     for st, o in _loop(n, ts, model_of(cfg.master), model_of(cfg.slave), cfg.master, cfg.slave, cfg.controller,
-                       cfg.operator, cfg.wall):
+                       cfg.operator, cfg.wall, link, controller_changes):
         states.append(st)
         if o is not None:
             outs.append(o)
@@ -196,6 +216,9 @@ def simulate_batch(cfgs, record=None) -> BatchRun:
     cfgs = list(cfgs)
     if not cfgs:
         raise ValueError('simulate_batch needs at least one scenario')
+    if any(not link_of(c.controller).identity for c in cfgs):
+        raise ValueError('simulate_batch runs without master-slave delay, jitter or loss (channel_* = 0); '
+                         'use simulate() per scenario for those')
     names = STATE_FIELDS + STEP_FIELDS if record is None else tuple(record)
     unknown = sorted(set(names) - set(STATE_FIELDS) - set(STEP_FIELDS))
     if unknown:
