@@ -25,10 +25,11 @@ def _spin(node, executor_kind: str, until) -> None:
     ex = make_executor(executor_kind)
     ex.add_node(node)
     import rclpy
+    from rclpy.executors import ExternalShutdownException
     try:
         while rclpy.ok() and not until():
             ex.spin_once(timeout_sec=0.1)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         ex.shutdown(timeout_sec=1.0)

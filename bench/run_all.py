@@ -84,6 +84,10 @@ def main(argv=None) -> None:
     summary: dict = {'machine': machine(), 'command': ' '.join(['python -m bench.run_all'] + list(argv or sys.argv[1:]))}
     _say(f"machine: {summary['machine']}")
 
+    def save() -> None:
+        a.out.parent.mkdir(parents=True, exist_ok=True)
+        a.out.write_text(json.dumps(summary, indent=1, default=float) + '\n')
+
     def median_of(runs: list[dict], key: str) -> float:
         return float(np.median([r[key] for r in runs]))
 
@@ -100,6 +104,7 @@ def main(argv=None) -> None:
                            'median_us': median_of(runs, 'median_us'), 'p99_us': median_of(runs, 'p99_us')}
     _say(f"floor (events, raw CDR): {floor['events_raw']['round_trips_per_s']:.0f} round trips/s")
     summary['floor'] = floor
+    save()
     f_ev = floor['events']['round_trips_per_s']
 
     # 2./3. lockstep
@@ -118,22 +123,25 @@ def main(argv=None) -> None:
                       'steps_per_s_runs': [r['steps_per_s'] for r in runs], 'median_run': best}
         _say(_graph_line(name, best, floor_ref))
     summary['lockstep'] = lock
+    save()
 
     # 4. free-running
     fr = graph.run('free_running', a.free_duration, 'events', 'yes')
     t = fr['timing']['master_plant']
     ts_slave = fr['timing']['slave_plant']
     summary['free_running'] = fr
+    save()
     late_pct = 100.0 * max(t['late_steps'], ts_slave['late_steps']) / max(1, t['steps'])
     _say(f"free-running 1 kHz, {a.free_duration:g} s: master period median {t['period_ms']['median']:.3f} p99 "
          f"{t['period_ms']['p99']:.3f} max {t['period_ms']['max']:.3f} ms (slave p99 {ts_slave['period_ms']['p99']:.3f}); "
-         f"late steps {late_pct:.2f} % (target < 0.1 %), skipped periods {t['skipped_periods']}; RSS MB " +
+         f"late steps {late_pct:.2f} % (target < 0.1 %), skipped periods {t.get('skipped_periods', 0)}; RSS MB " +
          ', '.join(f"{n} {p['rss_peak_mb']:.0f}" for n, p in fr['procs'].items()) + '; CPU % ' +
          ', '.join(f"{n} {p['cpu_percent']:.0f}" for n, p in fr['procs'].items()))
 
     # 5. simulate
     s = sim.run(1000, 2 if a.quick else 5)
     summary['simulate'] = s
+    save()
     _say(f"simulate: {s['simulate_real_time_factor']:.0f} x real time (target >= 100); simulate_batch: "
          f"{s['batch_scenario_steps_per_s']:.3g} scenario-steps/s for 1000 scenarios (target >= 1e6)")
 
@@ -160,8 +168,7 @@ def main(argv=None) -> None:
     }
     summary['machine']['load_avg_1min_end'] = os.getloadavg()[0]
     _say('targets: ' + ', '.join(f"{k} {'ok' if v else 'MISSED'}" for k, v in summary['targets'].items()))
-    a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.write_text(json.dumps(summary, indent=1, default=float) + '\n')
+    save()
     _say(f'wrote {a.out}')
 
 
