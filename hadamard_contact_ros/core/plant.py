@@ -13,10 +13,30 @@ Runge-Kutta steps (for comparison, and for plants with non-linear terms).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
+
+
+def zoh_transition(mass: float, damping: float, ts: float) -> tuple[float, float, float, float, float, float]:
+    """``exp(A Ts)`` and ``int_0^Ts exp(A s) ds B`` of ``J x'' + D x' = u`` in closed form.
+
+    With ``c = D/J`` and ``d = 1 - e^{-c Ts}`` (``expm1``): ``Phi = [[1, d/c], [0, 1 - d]]``,
+    ``Gamma = [(Ts - d/c)/D, d/(c J)]``; ``Ts - d/c`` by its series for small ``c Ts`` (no cancellation);
+    ``D = 0``: ``Phi = [[1, Ts], [0, 1]]``, ``Gamma = [Ts^2/(2J), Ts/J]``. Equal to the matrix exponential
+    to rounding (test/test_plant.py), without scipy (25 MB of resident memory in every plant process).
+    """
+    if damping == 0.0:
+        return 1.0, ts, 0.0, 1.0, ts * ts / (2.0 * mass), ts / mass
+    c = damping / mass
+    a = c * ts
+    d = -math.expm1(-a)
+    if a < 1e-2:
+        rest = ts * a * (1 / 2 - a * (1 / 6 - a * (1 / 24 - a * (1 / 120 - a * (1 / 720 - a * (1 / 5040 - a / 40320))))))
+    else:
+        rest = ts - d / c
+    return 1.0, d / c, 0.0, math.exp(-a), rest / damping, d / (c * mass)
 
 
 @dataclass(frozen=True)
@@ -33,12 +53,9 @@ class LinearActuatorModel:
         a = np.array([[0.0, 1.0], [0.0, -self.damping / self.mass]])
         b = np.array([0.0, 1.0 / self.mass])
         if self.integrator == 'exact':
-            m = np.zeros((3, 3))
-            m[:2, :2] = a * self.ts
-            m[:2, 2] = b * self.ts
-            e = expm(m)
-            phi, gamma = e[:2, :2], e[:2, 2]
-        elif self.integrator == 'rk4':
+            object.__setattr__(self, '_c', zoh_transition(self.mass, self.damping, self.ts))
+            return
+        if self.integrator == 'rk4':
             h = self.ts / self.substeps
             eye = np.eye(2)
             # RK4 on a linear ODE with constant input is the 4th-order Taylor polynomial of exp(A h).
