@@ -56,6 +56,8 @@ BAD_STARTUP = {
     'bilateral_controller': ('channel_loss', '2.0'),
     'bilateral_graph': ('kp', '-900.0'),
     'bag_recorder': ('storage', 'bogus'),
+    'paddle_foot_plant': ('terrain.terrain', 'lava'),
+    'icem_controller': ('controller.kp', '-1.0'),
 }
 
 

@@ -12,7 +12,6 @@ import math
 import os
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -234,28 +233,5 @@ def test_run_time_parameter_changes(foot_nodes):
     assert r.successful and ctrl.params.value.kp == 2500.0   # pending until the next step
     assert ctrl.params.take_pending() and ctrl.params.value.kp == 3000.0
 
-
-BAD_STARTUP = {
-    'paddle_foot_plant': ('terrain.terrain', 'lava'),
-    'icem_controller': ('controller.kp', '-1.0'),
-}
-
-
-def test_foot_executables_refuse_a_bad_startup_parameter():
-    """Exit code 2 and one line on stderr naming the parameter and what it accepts."""
-    with DomainLease() as lease:
-        env = lease.env()
-
-        def run(item):
-            exe, (name, value) = item
-            return exe, name, subprocess.run([str(Path(sys.executable).parent / exe), '--ros-args', '-p',
-                                              f'{name}:={value}'], capture_output=True, text=True, env=env,
-                                             timeout=60, cwd=REPO)
-
-        with ThreadPoolExecutor(2) as pool:
-            results = list(pool.map(run, BAD_STARTUP.items()))
-    for exe, name, r in results:
-        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
-        assert r.returncode == 2, (exe, r.returncode, r.stderr)
-        assert len(lines) == 1 and lines[0].startswith(f'{exe}: parameter error: {name}'), lines
-        assert 'expected' in lines[0], lines[0]
+# The foot executables' start-up parameter errors are checked with every other executable's in
+# test_faults_graph.py (BAD_STARTUP).

@@ -56,6 +56,17 @@ class Input:
     """Free-running watchdog: the value used while this input is older than ``command_timeout``
     (None: no watchdog on this input)."""
 
+    def reader(self, ts_ns: int) -> Callable[[Any], tuple[int, Any]]:
+        """``data -> (step, value)`` for this input's subscription: decode, take the step from the stamp,
+        parse; raises :class:`Rejected` at the first check that fails."""
+        decode = decoder(self.msg_type)
+        parse = self.parse
+
+        def read(data: Any) -> tuple[int, Any]:
+            msg = decode(data)
+            return step_of(msg, ts_ns), parse(msg)
+        return read
+
 
 class SteppedPlantNode(Node):
     """Base of the plants; see the module doc."""
@@ -130,13 +141,14 @@ class SteppedPlantNode(Node):
         return self.barrier.step
 
     def _make_cb(self, name: str, spec: Input):
-        decode = decoder(spec.msg_type)
+        read = None
 
         def cb(data) -> None:
+            nonlocal read
+            if read is None:  # the time grid is set after the subscriptions are made
+                read = spec.reader(self.ts_ns)
             try:
-                msg = decode(data)
-                k = step_of(msg, self.ts_ns)
-                value = spec.parse(msg)
+                k, value = read(data)
             except Rejected as e:
                 self.rejects.warn('rejected', f'{spec.topic}: rejected message: {e}')
                 return

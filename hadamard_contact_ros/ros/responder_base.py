@@ -23,7 +23,7 @@ from hadamard_contact_ros.lockstep.barrier import Offer, Responder
 from hadamard_contact_ros.lockstep.params import ResponderParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.diagnostics import Diagnostics, summary
-from hadamard_contact_ros.ros.messages import Rejected, decoder, step_of
+from hadamard_contact_ros.ros.messages import Rejected
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.plant_base import Input
 from hadamard_contact_ros.ros.throttle import ThrottledLog
@@ -77,13 +77,11 @@ class ResponderNode(Node):
 
     def _make_cb(self, name: str, spec: Input):
         free = self.timing.value.timing == 'free_running'
-        decode = decoder(spec.msg_type)
+        read = spec.reader(self.ts_ns)
 
         def cb(data) -> None:
             try:
-                msg = decode(data)
-                k = step_of(msg, self.ts_ns)
-                value = spec.parse(msg)
+                k, value = read(data)
             except Rejected as e:
                 self.rejects.warn('rejected', f'{spec.topic}: rejected message: {e}')
                 return
