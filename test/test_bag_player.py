@@ -10,6 +10,8 @@ from nodes_util import PY, Proc, domain, recorder, ros_env  # noqa: F401 - fixtu
 
 from hadamard_contact_ros.bag import BagWriter, read_messages, serialize
 
+pytestmark = pytest.mark.graph  # real node processes over DDS
+
 JS = 'sensor_msgs/msg/JointState'
 
 

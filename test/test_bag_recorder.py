@@ -16,6 +16,8 @@ from nodes_util import PUBLISHER, PY, Proc, domain, publish, recorder, ros_env  
 from hadamard_contact_ros.bag import bag_info, read_messages, type_hash
 from hadamard_contact_ros.ros.qos import LOOP
 
+pytestmark = pytest.mark.graph  # real node processes over DDS
+
 JS = 'sensor_msgs/msg/JointState'
 
 
