@@ -15,6 +15,7 @@ name on stderr, 2 on a bad parameter, 130 when interrupted (every node stopped e
 
 from __future__ import annotations
 
+import json
 import signal
 import sys
 import time
@@ -82,7 +83,27 @@ def run_processes(graph: Graph, out: Path, timeout: float) -> dict[str, Any]:
             raise ExperimentError('nodes did not stop cleanly on SIGINT: ' +
                                   ', '.join(f'{n} (exit {c}, log {sup.procs[n].log})' for n, c in bad.items()))
         return {'domain_id': lease.domain_id, 'loop_wall_time_s': t_done - t_loop,
-                'total_wall_time_s': t_done - t_start, 'commands': {n: p.argv for n, p in sup.procs.items()}}
+                'total_wall_time_s': t_done - t_start, 'commands': {n: p.argv for n, p in sup.procs.items()},
+                'loop_timing': loop_timing([sup.procs[n].log for n in finishing])}
+
+
+def loop_timing(logs: list[Path]) -> dict[str, Any] | None:
+    """The plants' own timing summary (the ``timing {...}`` line each logs when it finishes): steps/s of
+    the loop itself, without start-up and discovery; the slowest plant's if there are several."""
+    found = []
+    for log in logs:
+        try:
+            lines = log.read_text(errors='replace').splitlines()
+        except OSError:
+            continue
+        for line in lines:
+            if ' timing {' in line:
+                try:
+                    found.append(json.loads(line[line.index(' timing {') + 8:]))
+                except ValueError:
+                    pass
+    rated = [t for t in found if t.get('steps_per_s')]
+    return min(rated, key=lambda t: t['steps_per_s']) if rated else None
 
 
 def watch(sup: Supervisor, finishing: tuple[str, ...], timeout: float) -> None:
