@@ -92,6 +92,8 @@ class SteppedPlantNode(Node):
         self.watchdog_steps = 0
         self._tripped: set[str] = set()
         self._arrived: dict[str, float] = {}
+        self._fresh: set[str] = set()
+        """Free-running: inputs that brought something new since the last tick."""
         self._latest: dict[str, tuple[int, Any]] = {}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._started = False
@@ -166,6 +168,7 @@ class SteppedPlantNode(Node):
             prev = self._latest.get(name)
             if prev is None or k >= prev[0]:
                 self._latest[name] = (k, value)
+                self._fresh.add(name)
             self._arrived[name] = time.monotonic()
             return
         if not self._started or self.done:
@@ -295,12 +298,15 @@ class SteppedPlantNode(Node):
         timeout = self.loop.value.command_timeout
         for name, spec in self.inputs.items():
             latest = self._latest.get(name)
-            if latest is None or latest[0] != self.step:
+            # Late = nothing new arrived during the last period. (Each free-running plant counts its own
+            # steps from its own start, so an answer stamped with the other plant's step never equals ours.)
+            if name not in self._fresh:
                 self.late_inputs += 1
                 late = True
             values[name] = latest[1] if latest is not None else self.hold_value(name)
             if spec.safe is not None and timeout > 0.0:
                 self._watchdog(name, spec, latest, timeout, values)
+        self._fresh.clear()
         self.late_steps += late
         self.advance(values)
         self.barrier.advance()

@@ -53,6 +53,7 @@ class ResponderNode(Node):
         self._compute = compute
         self._trigger = next(iter(inputs))
         self._latest: dict[str, tuple[int, Any]] = {}
+        self._fresh: set[str] = set()
         self._free_window = max(1, int(round(1.0 / ts)))  # free-running: a jump of more than 1 s is refused
         last = int(round(tp.duration / ts)) if tp.duration > 0 else None
         if last_step is not None:
@@ -115,6 +116,7 @@ class ResponderNode(Node):
             return
         if prev is None or k >= prev[0]:
             self._latest[name] = (k, value)
+            self._fresh.add(name)
         if name != self._trigger or (self.last_step is not None and k >= self.last_step):
             return
         values = {}
@@ -122,7 +124,9 @@ class ResponderNode(Node):
             latest = self._latest.get(other)
             if latest is None:
                 return
-            if latest[0] != k:
+            # Late = nothing new of it since the last answer (another plant's step count is its own).
+            if other not in self._fresh:
                 self.late_inputs += 1
             values[other] = latest[1]
+        self._fresh.clear()
         self._publish_answer(k, self._compute(k, values))
