@@ -191,8 +191,8 @@ def test_rogue_publisher_changes_nothing_and_is_counted(tmp_path):
     that are not the current one, on every input topic of every loop node while a lockstep run goes. The
     graph's own messages still equal ``simulate``; every rogue message is refused and counted."""
     out = tmp_path / 'rogue'
-    steps = 2000
-    p = start_experiment(RUNNER, '--duration', '2.0', '--real-time-factor', '1.0', '--out', str(out))
+    steps = 5000  # long enough that the rogue's publishers match and act while the run goes, however fast
+    p = start_experiment(RUNNER, '--duration', '5.0', '--real-time-factor', '1.0', '--out', str(out))
     client = None
     sent = {t: {} for t in SUBSCRIBERS}
     diagnostics = {}
@@ -276,7 +276,9 @@ def test_free_running_watchdog_zeroes_the_actuators_and_resumes(tmp_path):
     """Free-running, the controller is paused (SIGSTOP) for a while: after command_timeout the plants apply
     zero force (logged), and when it continues (SIGCONT) the commands are taken again and tracking recovers."""
     out = tmp_path / 'free'
-    p = start_experiment(RUNNER, '--timing', 'free_running', '--real-time-factor', '0.25', '--duration', '1.5',
+    # 3 s simulated at a quarter of real time: the pause comes early, and the run goes on long enough after
+    # it for the tracking to settle again even when timers slip on a busy machine.
+    p = start_experiment(RUNNER, '--timing', 'free_running', '--real-time-factor', '0.25', '--duration', '3.0',
                          '--out', str(out))
     pids = {}
     try:
@@ -303,7 +305,7 @@ def test_free_running_watchdog_zeroes_the_actuators_and_resumes(tmp_path):
     m = _raw_states(out / 'bag', T.MASTER_STATE)
     s = _raw_states(out / 'bag', T.SLAVE_STATE)
     steps = sorted(set(m) & set(s))
-    assert steps[-1] == 1500
+    assert steps[-1] == 3000
     x_m = np.array([m[k][0] for k in steps])
     x_s = np.array([s[k][0] for k in steps])
     eff = np.array([m[k][2] for k in steps])

@@ -88,18 +88,8 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
     loop = ran['loop_wall_time_s']
     return {'controller': controller, 'domain_id': ran['domain_id'], 'steps': cfg.steps,
             'loop_wall_time_s': loop, 'total_wall_time_s': ran['total_wall_time_s'],
-            **_rates(ran, cfg.steps, cfg.master.ts),
+            **runner.rates(ran, cfg.steps, cfg.master.ts),
             'all_in_one': all_in_one, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
-
-
-def _rates(ran: dict[str, Any], steps: int, ts: float) -> dict[str, Any]:
-    """Steps/s and real-time factor of the loop as the plants timed it (start-up excluded), and of the whole
-    run from the plants' start (with discovery and the start gate)."""
-    loop = ran['loop_wall_time_s']
-    timing = ran.get('loop_timing') or {}
-    rate = timing.get('steps_per_s') or steps / loop
-    return {'steps_per_second': rate, 'real_time_factor': rate * ts, 'steps_per_second_with_startup': steps / loop,
-            'loop_timing': timing or None}
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -112,7 +112,7 @@ def run_graph(config: Path, sets: list[str], out: Path, storage: str, all_in_one
     loop = ran['loop_wall_time_s']
     return {'icem': cfg.controller.icem, 'terrain': cfg.terrain.terrain, 'domain_id': ran['domain_id'],
             'steps': steps, 'loop_wall_time_s': loop, 'total_wall_time_s': ran['total_wall_time_s'],
-            **_rates(ran, steps, cfg.plant.control_period),
+            **runner.rates(ran, steps, cfg.plant.control_period),
             'all_in_one': all_in_one, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
 
 
@@ -146,16 +146,6 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument('--timeout', type=float, default=600.0, help='wall seconds allowed per run')
     ap.add_argument('--no-figures', action='store_true', help='only the bag and metrics.json')
     return ap
-
-
-def _rates(ran: dict[str, Any], steps: int, ts: float) -> dict[str, Any]:
-    """Steps/s and real-time factor of the loop as the plants timed it (start-up excluded), and of the whole
-    run from the plants' start (with discovery and the start gate)."""
-    loop = ran['loop_wall_time_s']
-    timing = ran.get('loop_timing') or {}
-    rate = timing.get('steps_per_s') or steps / loop
-    return {'steps_per_second': rate, 'real_time_factor': rate * ts, 'steps_per_second_with_startup': steps / loop,
-            'loop_timing': timing or None}
 
 
 def main(argv: list[str] | None = None) -> None:

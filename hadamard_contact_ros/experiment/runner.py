@@ -87,6 +87,16 @@ def run_processes(graph: Graph, out: Path, timeout: float) -> dict[str, Any]:
                 'loop_timing': loop_timing([sup.procs[n].log for n in finishing])}
 
 
+def rates(ran: dict[str, Any], steps: int, ts: float) -> dict[str, Any]:
+    """Steps/s and real-time factor of the loop as the plants timed it (start-up excluded), and of the whole
+    run from the plants' start (with discovery and the start gate)."""
+    loop = ran['loop_wall_time_s']
+    timing = ran.get('loop_timing') or {}
+    rate = timing.get('steps_per_s') or steps / loop
+    return {'steps_per_second': rate, 'real_time_factor': rate * ts, 'steps_per_second_with_startup': steps / loop,
+            'loop_timing': timing or None}
+
+
 def loop_timing(logs: list[Path]) -> dict[str, Any] | None:
     """The plants' own timing summary (the ``timing {...}`` line each logs when it finishes): steps/s of
     the loop itself, without start-up and discovery; the slowest plant's if there are several."""
