@@ -14,7 +14,7 @@ from hadamard_contact_ros.bilateral.params import ControllerParams, OperatorPara
 from hadamard_contact_ros.lockstep.params import LoopParams, ResponderParams
 from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.spec import from_mapping, specs, to_mapping
-from hadamard_contact_ros.params.yaml_file import load_params_file
+from hadamard_contact_ros.params.yaml_file import load_params_file, node_section
 
 NODES: dict[str, type] = {
     'master_plant': PlantParams,
@@ -57,10 +57,7 @@ def _node_values(sections: dict[str, dict[str, Any]], node: str) -> tuple[dict[s
     """The values of ``node``'s model parameters and of its timing parameters; unknown names are errors."""
     model = {s.name for s in specs(NODES[node])}
     timing = {s.name for s in specs(NODE_LEVEL[node])}
-    merged = {k: v for k, v in sections.get('**', {}).items() if k in model | timing}
-    merged.update(sections.get(node, {}))
-    merged.pop('use_sim_time', None)
-    unknown = sorted(set(merged) - model - timing)
+    merged, unknown = node_section(sections, node, model | timing)
     if unknown:
         raise ParameterError(f'{node}: unknown parameter(s) {", ".join(unknown)}; known: '
                              f'{", ".join(sorted(model | timing))}')

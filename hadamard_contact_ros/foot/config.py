@@ -20,7 +20,7 @@ from hadamard_contact_ros.foot.params import (FootMetricsParams, FootPlantParams
 from hadamard_contact_ros.lockstep.params import LoopParams, ResponderParams
 from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.spec import from_mapping, specs, to_mapping
-from hadamard_contact_ros.params.yaml_file import load_params_file
+from hadamard_contact_ros.params.yaml_file import load_params_file, node_section
 
 PLANT = 'paddle_foot_plant'
 CONTROLLER = 'icem_controller'
@@ -51,10 +51,7 @@ def _known(node: str) -> tuple[set[str], set[str]]:
 def node_values(sections: dict[str, dict[str, Any]], node: str) -> tuple[dict[str, Any], dict[str, Any]]:
     """The values of ``node``'s model parameters and of its timing parameters; unknown names are errors."""
     model, timing = _known(node)
-    merged = {k: v for k, v in sections.get('**', {}).items() if k in model | timing}
-    merged.update(sections.get(node, {}))
-    merged.pop('use_sim_time', None)
-    unknown = sorted(set(merged) - model - timing)
+    merged, unknown = node_section(sections, node, model | timing)
     if unknown:
         raise ParameterError(f'{node}: unknown parameter(s) {", ".join(unknown)}; its groups: '
                              f'{", ".join(g + "." for g in NODE_GROUPS[node])}'

@@ -49,3 +49,17 @@ def node_params(path: str | Path, node_name: str) -> dict[str, Any]:
     merged = dict(sections.get('**', {}))
     merged.update(sections.get(node_name.lstrip('/'), {}))
     return merged
+
+
+def node_section(sections: dict[str, dict[str, Any]], node: str, known: set[str]
+                 ) -> tuple[dict[str, Any], list[str]]:
+    """What node ``node`` gets from parsed params-file ``sections``, as rcl gives it: the ``/**`` values of
+    the names it declares (``known``), then its own section over them; ``use_sim_time`` (rclpy's) left out.
+
+    Returns the values and, sorted, the names in its own section that it does not declare (a typo in a
+    params file must not pass silently; the caller says what the node accepts).
+    """
+    merged = {k: v for k, v in sections.get('**', {}).items() if k in known}
+    merged.update(sections.get(node, {}))
+    merged.pop('use_sim_time', None)
+    return merged, sorted(set(merged) - known)
