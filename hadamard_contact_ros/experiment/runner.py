@@ -26,6 +26,7 @@ from typing import Any
 
 from hadamard_contact_ros.experiment.domain import DomainLease
 from hadamard_contact_ros.experiment.errors import ExperimentError
+from hadamard_contact_ros.experiment.files import write_atomic
 from hadamard_contact_ros.experiment.graph import NodeSpec
 from hadamard_contact_ros.experiment.supervisor import Supervisor
 from hadamard_contact_ros.params.errors import ParameterError
@@ -56,7 +57,7 @@ def run_processes(graph: Graph, out: Path, timeout: float) -> dict[str, Any]:
     finishing = tuple(s.name for s in graph.finishing)
     with DomainLease() as lease:
         sup = Supervisor(out / 'logs', lease.env())
-        (out / 'logs' / 'domain_id').write_text(f'{lease.domain_id}\n')
+        write_atomic(out / 'logs' / 'domain_id', f'{lease.domain_id}\n')
         t_start = time.monotonic()
         try:
             sup.start(RECORDER, graph.recorder.argv())

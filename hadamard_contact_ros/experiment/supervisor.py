@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hadamard_contact_ros.experiment.errors import ExperimentError
+from hadamard_contact_ros.experiment.files import write_atomic
 
 
 @dataclass
@@ -60,7 +61,7 @@ class Supervisor:
         fh.close()
         proc = Proc(name, list(argv), log, p)
         self.procs[name] = proc
-        (self.logs / 'pids.json').write_text(json.dumps({n: q.pid for n, q in self.procs.items()}) + '\n')
+        write_atomic(self.logs / 'pids.json', json.dumps({n: q.pid for n, q in self.procs.items()}) + '\n')
         return proc
 
     def wait_for_line(self, name: str, text: str, timeout: float) -> None:

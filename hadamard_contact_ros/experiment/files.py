@@ -1,0 +1,18 @@
+"""Files that other processes read while a run goes (``logs/pids.json``, ``logs/domain_id``)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` so that a concurrent reader sees the old file or the new one, never a
+    part: write a sibling temporary file, then :func:`os.replace` it over ``path`` (atomic on POSIX).
+
+    A plain ``write_text`` truncates first, so a test polling ``pids.json`` read ``''`` once, and a
+    ``domain_id`` of ``12`` could be read as ``1``.
+    """
+    tmp = path.with_name(f'.{path.name}.{os.getpid()}.tmp')
+    tmp.write_text(text)
+    os.replace(tmp, path)
