@@ -1,6 +1,7 @@
-"""The free-running guards of the real nodes, in-process and on a fake clock (no timing in the test): the
-plant's command watchdog (zero force after ``command_timeout`` without commands, logged, resumed on the
-next fresh one) and the refusal of stamps far ahead, in plants and responders."""
+"""The time guards of the real nodes, in-process and on a fake clock (no timing in the test): the
+free-running plant's command watchdog (zero force after ``command_timeout`` without commands, logged,
+resumed on the next fresh one), the refusal of stamps far ahead, in plants and responders, and the
+lockstep plant's stall limits (``start_timeout`` at step 0, ``stall_timeout`` after)."""
 
 from __future__ import annotations
 
@@ -24,8 +25,9 @@ class FakeTime:
         return self.now
 
 
-@pytest.fixture
-def free_nodes(monkeypatch):
+def _nodes_on_fake_clock(monkeypatch, ros_args):
+    """A master plant and an operator in one context, the plant's monotonic clock faked, the start gate
+    passed; yields (plant, operator, clock)."""
     lease = DomainLease()
     monkeypatch.setenv('ROS_DOMAIN_ID', str(lease.domain_id))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -33,8 +35,7 @@ def free_nodes(monkeypatch):
     import hadamard_contact_ros.ros.plant_base as pb
     monkeypatch.setattr(pb.time, 'monotonic', clock.monotonic)
     ctx = rclpy.Context()
-    rclpy.init(args=['--ros-args', '-p', 'timing:=free_running',  # defaults otherwise (Ts 1 ms, 3 s)
-                     '-p', 'real_time_factor:=0.5', '-p', 'command_timeout:=0.02'], context=ctx)
+    rclpy.init(args=['--ros-args', *ros_args], context=ctx)
     import rclpy.node as rn
     orig_init = rn.Node.__init__
 
@@ -54,6 +55,18 @@ def free_nodes(monkeypatch):
     operator.destroy_node()
     rclpy.shutdown(context=ctx)
     lease.release()
+
+
+@pytest.fixture
+def free_nodes(monkeypatch):
+    # Defaults otherwise (Ts 1 ms, 3 s).
+    yield from _nodes_on_fake_clock(monkeypatch, ['-p', 'timing:=free_running', '-p', 'real_time_factor:=0.5',
+                                                  '-p', 'command_timeout:=0.02'])
+
+
+@pytest.fixture
+def lockstep_nodes(monkeypatch):
+    yield from _nodes_on_fake_clock(monkeypatch, ['-p', 'stall_timeout:=2.0', '-p', 'start_timeout:=20.0'])
 
 
 def _feed(node, topic, msg):
@@ -107,3 +120,29 @@ def test_free_running_refuses_stamps_far_ahead(free_nodes):
     _feed(operator, T.MASTER_STATE, state(11))
     assert answers == [10, 11]
     assert operator.rejects.counts['future'] == 2
+
+
+def test_lockstep_step_zero_waits_start_timeout_then_later_steps_stall_timeout(lockstep_nodes):
+    """Step 0's inputs need the whole graph started (the other plant may start seconds later on a loaded
+    machine: a CI run once gave up there after a 3 s stall_timeout), so step 0 gets start_timeout; a later
+    step without progress gives up after stall_timeout."""
+    plant, _, clock = lockstep_nodes
+    clock.now += 19.0
+    plant._watch()
+    assert not plant.done and plant.step == 0  # 19 s at step 0: beyond stall_timeout, within start_timeout
+    _feed(plant, T.MASTER_COMMAND, joint_state(0, [T.MASTER_JOINT], effort=[1.0]))
+    _feed(plant, T.MASTER_FORCE, wrench(0, 0.0))
+    assert plant.step == 1 and not plant.done
+    clock.now += 1.9
+    plant._watch()
+    assert not plant.done
+    clock.now += 0.2
+    plant._watch()
+    assert plant.done and plant.exit_code == 3
+
+
+def test_lockstep_gives_up_at_step_zero_after_start_timeout(lockstep_nodes):
+    plant, _, clock = lockstep_nodes
+    clock.now += 20.1
+    plant._watch()
+    assert plant.done and plant.exit_code == 3 and plant.step == 0

@@ -23,14 +23,14 @@ class LoopParams:
                                  'does when a new reader of its state appears)', unit='s', low=0.01,
                                  high=3600.0)
     stall_timeout: float = param(30.0, 'wall time without progress after which the plant gives up '
-                                 '(exit code 3); 0 = wait forever', unit='s', low=0.0, high=1e6)
+                                 'after step 0 (exit code 3); 0 = wait forever', unit='s', low=0.0, high=1e6)
     min_subscribers: int = param(0, 'before step 0, wait until the state topic has this many subscribers '
                                  '(e.g. controller, operator and recorder)', low=0, high=1000, read_only=True)
     command_timeout: float = param(0.05, 'free_running watchdog: when no command has arrived for this long '
                                    '(simulated time: wall time x real_time_factor), apply zero actuator force '
                                    'until a fresh one arrives; 0 = off', unit='s', low=0.0, high=1e6)
-    start_timeout: float = param(60.0, 'wall time to wait for inputs and subscribers before step 0 '
-                                 '(exit code 3)', unit='s', low=0.0, high=1e6, read_only=True)
+    start_timeout: float = param(60.0, 'wall time to wait for inputs and subscribers before step 0, '
+                                 'and for the inputs of step 0 (exit code 3); 0 = wait forever', unit='s', low=0.0, high=1e6, read_only=True)
 
 
 @dataclass(frozen=True)

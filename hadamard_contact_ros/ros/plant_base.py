@@ -5,7 +5,8 @@ Lockstep (default): publish the state of step ``k``, wait until every input of s
 Before step 0 the plant waits until each input topic has a publisher and its state topic has
 ``min_subscribers`` subscribers. While it waits it logs once a second which inputs of which step it waits for, and
 re-publishes its state when a new reader appears (a restarted node) or after ``resend_period``; after
-``stall_timeout`` without progress it exits 3, naming the missing inputs.
+``stall_timeout`` without progress (``start_timeout`` at step 0, whose inputs depend on every node of the
+graph having started) it exits 3, naming the missing inputs.
 Optional pacing (``real_time_factor > 0``) sleeps to the wall clock.
 
 Free-running: a wall-clock timer steps the plant every ``Ts / real_time_factor`` (1 if 0) with the latest
@@ -272,8 +273,11 @@ class SteppedPlantNode(Node):
         lp = self.loop.value
         now = time.monotonic()
         waited = now - self._last_progress
-        if lp.stall_timeout > 0 and waited > lp.stall_timeout:
-            self.get_logger().error(f'stalled at step {self.step} for {lp.stall_timeout:g} s, waiting for '
+        # Step 0 is still part of the start: its inputs come from nodes that may not have matched every
+        # peer yet (the other plant, started a moment later on a loaded machine), so it gets start_timeout.
+        limit = lp.stall_timeout if self.step > 0 else lp.start_timeout
+        if limit > 0 and waited > limit:
+            self.get_logger().error(f'stalled at step {self.step} for {limit:g} s, waiting for '
                                     + ', '.join(self.inputs[n].topic for n in self.barrier.missing()))
             self.exit_code, self.done = EXIT_STALLED, True
             return
