@@ -253,3 +253,34 @@ def test_with_values_validates():
     with pytest.raises(ParameterError, match='unknown'):
         with_values(cfg, 'environment', kp=1.0)
     assert set(cfg.by_node()) == set(NODES)
+
+
+def test_a_section_for_no_node_is_refused(tmp_path):
+    """A misspelt node name would reach no node (rcl hands each section to the node of that name), so the
+    node meant would run on its defaults without a word."""
+    path = write(tmp_path, """\
+        master_plnt:
+          ros__parameters:
+            mass: 2.0
+        bag_recorder:
+          ros__parameters:
+            storage: sqlite3
+        """)
+    with pytest.raises(ParameterError, match='master_plnt name no node .*master_plant'):
+        load_config(path)
+    path.write_text(path.read_text().replace('master_plnt', 'master_plant'))
+    assert load_config(path).master.mass == 2.0  # the bag tools' sections are allowed beside the nodes'
+
+
+def test_a_paddle_foot_section_for_no_node_is_refused(tmp_path):
+    from hadamard_contact_ros.foot.config import load_config as load_foot
+    path = write(tmp_path, """\
+        icem_controler:
+          ros__parameters:
+            controller:
+              kp: 3000.0
+        """)
+    with pytest.raises(ParameterError, match='icem_controler name no node .*icem_controller'):
+        load_foot(path)
+    path.write_text(path.read_text().replace('icem_controler', 'icem_controller'))
+    assert load_foot(path).controller.kp == 3000.0

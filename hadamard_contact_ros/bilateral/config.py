@@ -14,7 +14,7 @@ from hadamard_contact_ros.bilateral.params import ControllerParams, OperatorPara
 from hadamard_contact_ros.lockstep.params import LoopParams, ResponderParams
 from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.spec import from_mapping, specs, to_mapping
-from hadamard_contact_ros.params.yaml_file import load_params_file, node_section
+from hadamard_contact_ros.params.yaml_file import check_node_names, load_params_file, node_section
 
 NODES: dict[str, type] = {
     'master_plant': PlantParams,
@@ -82,6 +82,7 @@ def load_config(path: str | Path | None = None, overrides: dict[str, dict[str, A
                 ) -> BilateralConfig:
     """Parameters of every node from ``path`` (default ``config/bilateral.yaml``) plus ``overrides``."""
     sections = load_params_file(path or DEFAULT_CONFIG)
+    check_node_names(sections, list(NODES), f'params file {path or DEFAULT_CONFIG}')
     for node, vals in (overrides or {}).items():
         sections.setdefault(node, {}).update(vals)
     built = {}

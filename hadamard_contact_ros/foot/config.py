@@ -20,7 +20,7 @@ from hadamard_contact_ros.foot.params import (FootMetricsParams, FootPlantParams
 from hadamard_contact_ros.lockstep.params import LoopParams, ResponderParams
 from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.spec import from_mapping, specs, to_mapping
-from hadamard_contact_ros.params.yaml_file import load_params_file, node_section
+from hadamard_contact_ros.params.yaml_file import check_node_names, load_params_file, node_section
 
 PLANT = 'paddle_foot_plant'
 CONTROLLER = 'icem_controller'
@@ -90,6 +90,7 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
 def load_sections(path: str | Path | None = None, overrides: dict[str, dict[str, Any]] | None = None
                   ) -> dict[str, dict[str, Any]]:
     sections = load_params_file(path or DEFAULT_CONFIG)
+    check_node_names(sections, [*NODE_GROUPS, ANALYSIS], f'params file {path or DEFAULT_CONFIG}')
     for node, vals in (overrides or {}).items():
         sections.setdefault(node, {}).update(vals)
     return sections

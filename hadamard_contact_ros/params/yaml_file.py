@@ -13,6 +13,9 @@ import yaml
 
 from hadamard_contact_ros.params.errors import ParameterError
 
+TOOL_NODES = ('bag_recorder', 'bag_player')
+"""Nodes that may have a section in an experiment's params file besides the experiment's own."""
+
 
 def _flatten(d: dict[str, Any], prefix: str = '') -> dict[str, Any]:
     out: dict[str, Any] = {}
@@ -63,3 +66,13 @@ def node_section(sections: dict[str, dict[str, Any]], node: str, known: set[str]
     merged.update(sections.get(node, {}))
     merged.pop('use_sim_time', None)
     return merged, sorted(set(merged) - known)
+
+
+def check_node_names(sections: dict[str, dict[str, Any]], nodes: set[str] | list[str], what: str) -> None:
+    """Refuse a section named for no node of the experiment (``master_plnt:``): rcl would hand it to no
+    node, so the node meant would silently keep its defaults. Allowed: ``nodes``, ``/**`` and the bag
+    tools (:data:`TOOL_NODES`)."""
+    stray = sorted(set(sections) - set(nodes) - {'**'} - set(TOOL_NODES))
+    if stray:
+        raise ParameterError(f'{what}: section(s) {", ".join(stray)} name no node of this experiment; the '
+                             f'sections are {", ".join(nodes)}, /** (every node) and {", ".join(TOOL_NODES)}')
