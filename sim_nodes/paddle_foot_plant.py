@@ -9,7 +9,8 @@ Publishes for every step ``k`` (stamped ``t_k = k Ts``, see :mod:`hadamard_conta
 ``/foot/corner_gaps`` (gap sensors) and ``/foot/corner_forces`` (corner force sensors), and ``/clock``
 (``publish_clock``). Takes ``/foot/effort_command`` of the same step and integrates both feet one period
 with it held (:meth:`hadamard_contact_ros.foot.dynamics.FootPlant.step`: RK4 at ``Ts / plant.substeps``,
-0.1 ms by default), clipped to the actuator limits. The horizontal foot path is the walking pattern's
+0.1 ms by default), clipped to the actuator limits (``plant.*_limit``); the joint states' effort reports
+what was applied, which the controller's observers take (anti-windup). The horizontal foot path is the walking pattern's
 (``walking.*``); the run has ``round(duration_of_walk / Ts)`` steps, after which the plant publishes its
 last state and exits 0. Free-running, a command older than ``command_timeout`` is replaced by zero effort.
 
@@ -64,7 +65,6 @@ class PaddleFootPlantNode(SteppedPlantNode):
         self.set_time_grid(ts, int(round(self.pattern.duration / ts)))
         plan0 = self.pattern.at(0.0)
         self.states: list[FootState] = [self.feet[f].rest_state(plan0.feet[f].load) for f in (0, 1)]
-        self.applied = np.zeros((2, 3))
         self._measured: tuple[int, list[FootMeasurement]] | None = None
         self.pub_state = self.create_publisher(JointState, T.JOINT_STATES, qos.LOOP)
         self.pub_gaps = self.create_publisher(JointState, T.CORNER_GAPS, qos.LOOP)
@@ -89,14 +89,13 @@ class PaddleFootPlantNode(SteppedPlantNode):
 
     def publish_state(self, k: int) -> None:
         m0, m1 = self.measurements(k)
-        self.pub_state.publish(self.w_state.fill(k, (*m0.q, *m1.q), (*m0.qd, *m1.qd), tuple(self.applied.ravel())))
+        self.pub_state.publish(self.w_state.fill(k, (*m0.q, *m1.q), (*m0.qd, *m1.qd), (*m0.applied, *m1.applied)))
         self.pub_gaps.publish(self.w_corners.fill(k, position=(*m0.gaps, *m1.gaps)))
         self.pub_forces.publish(self.w_corners.fill(k, effort=(*m0.forces, *m1.forces)))
 
     def advance(self, values) -> None:
         cmd = np.asarray(values['command'], dtype=float).reshape(2, 3)
         for f in (0, 1):
-            self.applied[f] = self.feet[f].clip_command(cmd[f])
             self.states[f] = self.feet[f].step(self.states[f], cmd[f])
 
     def hold_value(self, name: str):

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fault_helpers import fault_counters
 from graph_helpers import REPO, no_process_left
 from hadamard_contact_ros.experiment.domain import DomainLease
 from hadamard_contact_ros.foot import topics as T
@@ -78,6 +79,23 @@ def test_graph_equals_simulate(both_run, name, tmp_path):
     # the landing happened: the foot carried the body
     forces = graph['/foot/corner_forces.effort']
     assert forces.sum(axis=1).max() > 0.9 * cfg.walking.body_mass * cfg.walking.gravity
+
+
+def test_saturation_is_visible_and_counted(both_run):
+    """The baseline's heave command sits at its 1200 N limit for most of the stance on the 15 mm height
+    error: ``/foot/saturation`` (compared with simulate above) carries the larger force it asked for, and
+    the controller's ``saturated_steps`` counter (log and /diagnostics) counts those steps; ICEM never
+    saturates."""
+    for name in ('baseline', 'icem'):
+        d = both_run / name
+        offline = simulate(load_config(d / 'params.yaml'))
+        expected = int(offline.saturated[:-1].any(axis=1).sum())   # the last state is not answered
+        assert fault_counters(d / 'logs' / 'icem_controller.log').get('saturated_steps', 0) == expected, name
+        rec = recorded_arrays(d / 'bag')
+        asked, sent = rec[f'{T.SATURATION}.effort'], rec[f'{T.COMMAND}.effort']
+        cut = int((np.abs(asked - sent) > 0).any(axis=1).sum())
+        assert cut == expected and (expected > 500 if name == 'baseline' else expected == 0), (name, cut)
+        assert np.abs(sent[:, [0, 3]]).max() <= 1200.0 + 1e-9
 
 
 def test_icem_beats_the_baseline_on_height_error(both_run):
@@ -203,8 +221,7 @@ def test_malformed_foot_inputs_are_rejected_and_counted(foot_nodes):
     subs = _subs(ctrl)
     total = 0
     for topic, names in ((T.JOINT_STATES, T.JOINTS), (T.CORNER_GAPS, T.CORNERS), (T.CORNER_FORCES, T.CORNERS)):
-        for msg in _malformed(names, T.ARRAYS[topic].replace('e', '') if topic == T.JOINT_STATES
-                              else T.ARRAYS[topic], 0):
+        for msg in _malformed(names, T.ARRAYS[topic], 0):
             subs[topic].callback(msg)
             total += 1
             assert ctrl.rejects.counts['rejected'] == total, (topic, msg)

@@ -83,6 +83,7 @@ def result_messages(r: FootResult) -> Iterator[tuple[int, str, dict[str, Any]]]:
                                         r.force_modes[k].ravel())
         yield ns, T.CONTROLLER_STATE, _joint_state(ns, T.FEET, r.situation[k], contact[k].astype(float),
                                                    r.load_ref[k])
+        yield ns, T.SATURATION, _joint_state(ns, T.JOINTS, effort=r.command_reference[k].ravel())
 
 
 def write_result_bag(r: FootResult, path: str | Path, storage: str = 'mcap') -> Path:
@@ -191,7 +192,9 @@ def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | N
     n_states = min(contiguous(t) for t in T.PLANT_TOPICS)
     if n_states < 2:
         raise BagError(f'{path}: the plant\'s states do not start at t = 0 with period {cfg.plant.control_period} s')
-    n_answers = min(contiguous(t) for t in T.CONTROLLER_TOPICS)
+    # /foot/saturation came later than the other answers: a bag without it still reads (no reference then)
+    with_reference = T.SATURATION in present
+    n_answers = min(contiguous(t) for t in T.CONTROLLER_TOPICS if with_reference or t != T.SATURATION)
     n = min(n_states - 1, n_answers)
     if n < 1:
         raise BagError(f'{path}: no step was answered (no commands recorded)')
@@ -215,7 +218,11 @@ def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | N
     situation[:n], situation[n] = cs[:, 0:2], cs[n - 1, 0:2]
     load_ref = np.zeros((n + 1, 2))
     load_ref[:n], load_ref[n] = cs[:, 4:6], cs[n - 1, 4:6]
-    return result_from_measurements(cfg, q, qd, gaps, forces, command, control, situation, load_ref)
+    reference = None
+    if with_reference:
+        reference = np.full((n + 1, 2, 3), np.nan)
+        reference[:n] = table(T.SATURATION, n).reshape(-1, 2, 3)
+    return result_from_measurements(cfg, q, qd, gaps, forces, command, control, situation, load_ref, reference)
 
 
 def recorded_arrays(path: str | Path) -> dict[str, np.ndarray]:

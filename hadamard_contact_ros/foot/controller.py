@@ -6,10 +6,19 @@ Everything runs in the rigid modal coordinates of :mod:`~hadamard_contact_ros.fo
 
     F_v = J_n a_ref + F_dis_hat + F_ff,      F_dis_hat from :func:`~hadamard_contact_ros.core.observer.observer_update`
 
-with the observer fed the command actually applied over the previous sample (after the actuator limits)
-minus the load feed-forward ``F_ff``: the feed-forward is added outside the observer (DESIGN.md: one that
-passed through the DOB would be cancelled by it); the DOB still cancels it at low frequency, so it speeds
-up load changes without fighting the loops.
+with the observer fed the command actually applied over the previous sample minus the load feed-forward
+``F_ff``: the feed-forward is added outside the observer (DESIGN.md: one that passed through the DOB would
+be cancelled by it); the DOB still cancels it at low frequency, so it speeds up load changes without
+fighting the loops.
+
+Actuator limits and anti-windup: the command is clipped to the controller's limits
+(``heave_force_limit``, ``roll_torque_limit``, ``pitch_torque_limit``) mode by mode, and the observer is
+fed the command the *plant reports* as applied (:attr:`FootMeasurement.applied`: after the plant's own
+limits, or zero from its free-running watchdog), never the one asked for; only without such a report
+(``applied`` None, or before the first command) does it take the controller's own clipped record. So a
+plant that saturates below the controller's limits, or cuts the command, does not wind the observers up.
+The command asked for before the limits is reported (:attr:`Diagnostics.reference`,
+``/foot/saturation``) with a flag where it was cut.
 
 Situations (``state.situation``), and the control of each mode in them:
 
@@ -68,6 +77,7 @@ class ControllerState:
     t_contact: float                    # detected contact on that foothold (nan before)
     t_liftoff: float                    # last lift-off (start of the swing blend)
     liftoff_offset: NDArray[np.float64]  # modal pose minus plan at lift-off (3)
+    ff_prev: NDArray[np.float64] | None = None  # modal feed-forward of the previous command (None before one)
 
 
 @dataclass(frozen=True)
@@ -82,6 +92,8 @@ class Diagnostics:
     load_ref: float                     # leg load reference used [N]
     dob_estimate: NDArray[np.float64]   # F_dis_hat (3) [N]
     a_ref: NDArray[np.float64]          # modal acceleration references (3) [m/s^2]
+    reference: NDArray[np.float64]      # command asked for before the limits (3) [N, N m, N m]
+    saturated: bool                     # the command was cut at a limit this step
 
 
 def _smoothstep(s: float) -> tuple[float, float, float]:
@@ -157,7 +169,11 @@ class IcemController:
         v = self.scale * meas.qd
         gm = gap_modes(meas.gaps)
         fm = force_modes(meas.forces)
-        dob_z, f_hat = observer_update(st.dob_z, st.u_obs, v, p.dob_gain, self.jn, p.control_period)
+        if meas.applied is not None and st.ff_prev is not None:
+            u_prev = np.asarray(meas.applied, dtype=float) / self.scale - st.ff_prev   # what the plant applied
+        else:
+            u_prev = st.u_obs
+        dob_z, f_hat = observer_update(st.dob_z, u_prev, v, p.dob_gain, self.jn, p.control_period)
         contact = bool(fm[0] > p.contact_force)
 
         # situation
@@ -216,9 +232,10 @@ class IcemController:
             a = p.kp * (xr - x) - p.kv * v
             control = (POSITION, POSITION, POSITION, MEASURED)
 
-        f_v = self.jn * a + f_hat + ff
-        f_v = np.clip(f_v, -self.limits_modal, self.limits_modal)
+        f_ask = self.jn * a + f_hat + ff
+        f_v = np.clip(f_ask, -self.limits_modal, self.limits_modal)
         command = f_v * self.scale
-        st = replace(st, dob_z=dob_z, u_obs=f_v - ff, situation=situation)
-        diag = Diagnostics(gm, fm, control, situation, contact, load, f_hat, a)
+        st = replace(st, dob_z=dob_z, u_obs=f_v - ff, situation=situation, ff_prev=ff)
+        diag = Diagnostics(gm, fm, control, situation, contact, load, f_hat, a, f_ask * self.scale,
+                           bool(np.any(f_v != f_ask)))
         return st, command, diag

@@ -21,7 +21,7 @@ The plant is deterministic and its state explicit (:class:`FootState`): a lockst
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -35,11 +35,13 @@ from hadamard_contact_ros.foot.walking import WalkingPattern
 
 @dataclass(frozen=True)
 class FootState:
-    """Plant state at step ``k`` (time ``k Ts``): pose ``q = (z, phi, theta)`` and its rate."""
+    """Plant state at step ``k`` (time ``k Ts``): pose ``q = (z, phi, theta)`` and its rate, and the
+    command the actuators applied over ``[t_{k-1}, t_k)`` after the limits (zero before the first)."""
 
     k: int
     q: NDArray[np.float64]
     qd: NDArray[np.float64]
+    applied: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
 
 
 @dataclass(frozen=True)
@@ -52,6 +54,9 @@ class FootMeasurement:
     qd: NDArray[np.float64]       # their rates
     gaps: NDArray[np.float64]     # corner gap sensors g_i = z_i - h_i, clipped to the sensor range [m]
     forces: NDArray[np.float64]   # corner force sensors f_i >= 0 [N] (the ground's force plus noise)
+    applied: NDArray[np.float64] | None = None
+    """Command applied over ``[t_{k-1}, t_k)`` as the plant reports it (after its limits, or its watchdog's
+    zero); None where unknown. The controller's observers take this one, never their own request."""
 
 
 class FootPlant:
@@ -109,7 +114,7 @@ class FootPlant:
             gaps = gaps + self.p.gap_noise * rng.standard_normal(4)
             f = np.maximum(f + self.p.force_noise * rng.standard_normal(4), 0.0)
         return FootMeasurement(state.k, state.k * self.ts, state.q.copy(), state.qd.copy(),
-                               np.minimum(gaps, self.p.gap_sensor_range), f)
+                               np.minimum(gaps, self.p.gap_sensor_range), f, state.applied.copy())
 
     # --- dynamics ---------------------------------------------------------------------------------
     def clip_command(self, command: ArrayLike) -> NDArray[np.float64]:
@@ -117,7 +122,8 @@ class FootPlant:
 
     def step(self, state: FootState, command: ArrayLike) -> FootState:
         """Advance one control period from ``state`` with ``command`` (3,) held: state at ``k + 1``."""
-        u = self.clip_command(command) + self.gravity_force
+        applied = self.clip_command(command)
+        u = applied + self.gravity_force
         h0, hd = self._ground_segment(state.k)
         n = self.p.substeps
         dt = self.ts / n
@@ -128,7 +134,7 @@ class FootPlant:
         if self._airborne(state, a_free, h0, hd):
             # no corner reaches the ground within the period: constant acceleration, integrated exactly
             q = state.q + self.ts * state.qd + 0.5 * self.ts**2 * a_free
-            return FootState(state.k + 1, q, state.qd + self.ts * a_free)
+            return FootState(state.k + 1, q, state.qd + self.ts * a_free, applied)
 
         # RK4 on plain floats: four corners, three modes (numpy's per-call overhead would dominate here)
         cx = [float(c) for c in self.corner_xy[:, 0]]
@@ -171,7 +177,7 @@ class FootPlant:
             vph += s6 * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1])
             vth += s6 * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2])
         q, qd = np.array([z, ph, th]), np.array([vz, vph, vth])
-        return FootState(state.k + 1, q, qd)
+        return FootState(state.k + 1, q, qd, applied)
 
     def _airborne(self, state: FootState, a_free: NDArray[np.float64], h0: NDArray[np.float64],
                   hd: NDArray[np.float64]) -> bool:

@@ -48,11 +48,13 @@ class FootResult:
     forces_measured: NDArray[np.float64]   # (K+1, 2, 4) what the force sensors read (noise)
     ground: NDArray[np.float64]            # (K+1, 2, 4) true ground height under the corners (analysis only)
     command: NDArray[np.float64]           # (K+1, 2, 3) heave force, roll torque, pitch torque
+    command_reference: NDArray[np.float64]  # (K+1, 2, 3) the command asked for before the controller's limits
     gap_modes: NDArray[np.float64]         # (K+1, 2, 4) controller's view (from the measured gaps)
     force_modes: NDArray[np.float64]       # (K+1, 2, 4) controller's view (from the measured forces)
     control: NDArray[np.int8]              # (K+1, 2, 4) control per mode (controller.POSITION, ...)
     situation: NDArray[np.int8]            # (K+1, 2)
     load_ref: NDArray[np.float64]          # (K+1, 2)
+    saturated: NDArray[np.bool_]           # (K+1, 2) the controller cut the command at a limit
     landings: list[tuple[int, int, float]] = field(default_factory=list)   # (j, foot, planned touchdown)
     patches: list = field(default_factory=list)
 
@@ -102,10 +104,11 @@ def simulate(config: FootSimConfig | None = None) -> FootResult:
     r = {name: np.zeros(shape + extra) for name, extra in (
         ('foot_x', ()), ('plan_z', ()), ('plan_load', ()), ('q', (3,)), ('qd', (3,)), ('gaps', (4,)),
         ('forces', (4,)), ('gaps_measured', (4,)), ('forces_measured', (4,)), ('ground', (4,)),
-        ('command', (3,)), ('gap_modes', (4,)), ('force_modes', (4,)), ('load_ref', ()))}
+        ('command', (3,)), ('command_reference', (3,)), ('gap_modes', (4,)), ('force_modes', (4,)), ('load_ref', ()))}
     plan_stance = np.zeros(shape, dtype=bool)
     control = np.zeros(shape + (4,), dtype=np.int8)
     situation = np.zeros(shape, dtype=np.int8)
+    saturated = np.zeros(shape, dtype=bool)
     com_x, zmp, t_arr = np.zeros(n + 1), np.zeros(n + 1), np.arange(n + 1) * ts
 
     states, cstates = initial_states(pattern, plants, ctrl)
@@ -125,6 +128,7 @@ def simulate(config: FootSimConfig | None = None) -> FootResult:
             r['gaps'][k, f], r['forces'][k, f] = plants[f].truth(states[f])
             r['ground'][k, f] = plants[f].ground_heights(t)
             r['command'][k, f] = cmd
+            r['command_reference'][k, f], saturated[k, f] = diag.reference, diag.saturated
             r['gap_modes'][k, f], r['force_modes'][k, f] = diag.gap_modes, diag.force_modes
             control[k, f] = diag.control
             situation[k, f] = diag.situation
@@ -132,17 +136,19 @@ def simulate(config: FootSimConfig | None = None) -> FootResult:
             if k < n:
                 states[f] = plants[f].step(states[f], cmd)
     return FootResult(config=config, t=t_arr, com_x=com_x, zmp=zmp, plan_stance=plan_stance, control=control,
-                      situation=situation, landings=pattern.landings(), patches=list(terrain.patches), **r)
+                      situation=situation, saturated=saturated, landings=pattern.landings(), patches=list(terrain.patches), **r)
 
 
 def result_from_measurements(config: FootSimConfig, q: NDArray[np.float64], qd: NDArray[np.float64],
                              gaps: NDArray[np.float64], forces: NDArray[np.float64],
                              command: NDArray[np.float64], control: NDArray[np.int8] | None = None,
                              situation: NDArray[np.int8] | None = None,
-                             load_ref: NDArray[np.float64] | None = None) -> FootResult:
+                             load_ref: NDArray[np.float64] | None = None,
+                             command_reference: NDArray[np.float64] | None = None) -> FootResult:
     """A :class:`FootResult` from per-step arrays recorded elsewhere (e.g. read from a bag of the graph),
     shapes ``(K+1, 2, n)`` indexed by step: the plan and the true ground are recomputed from ``config``
-    (they are pure functions of it), and the modes from the given gaps and forces. Without sensor noise
+    (they are pure functions of it), and the modes from the given gaps and forces; without
+    ``command_reference`` (a bag without ``/foot/saturation``) it is NaN and nothing counts as saturated. Without sensor noise
     the recorded gaps and forces are the truth, so :func:`~hadamard_contact_ros.foot.metrics.run_metrics`
     gives the metrics of the run; with noise they are the readings and the metrics judge those."""
     pattern, terrain, plants, _ = build(config)
@@ -171,4 +177,15 @@ def result_from_measurements(config: FootSimConfig, q: NDArray[np.float64], qd: 
         control=np.zeros((n, 2, 4), dtype=np.int8) if control is None else np.asarray(control, dtype=np.int8),
         situation=np.zeros((n, 2), dtype=np.int8) if situation is None else np.asarray(situation, dtype=np.int8),
         load_ref=np.zeros((n, 2)) if load_ref is None else np.asarray(load_ref, dtype=float),
+        command_reference=(np.full((n, 2, 3), np.nan) if command_reference is None
+                           else np.asarray(command_reference, dtype=float)),
+        saturated=_cut(command, command_reference),
         landings=pattern.landings(), patches=list(terrain.patches))
+
+
+def _cut(command: NDArray[np.float64], reference: NDArray[np.float64] | None) -> NDArray[np.bool_]:
+    """Per step and foot: the command differs from the one asked for (a NaN row, never sent, does not)."""
+    command = np.asarray(command, dtype=float)
+    if reference is None:
+        return np.zeros(command.shape[:2], dtype=bool)
+    return (np.abs(np.asarray(reference, dtype=float) - command) > 0.0).any(axis=-1)

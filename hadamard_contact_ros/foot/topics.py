@@ -44,6 +44,12 @@ CONTROLLER_STATE = '/foot/controller_state'
 """JointState ``[left, right]`` from ``icem_controller``: position = situation code (0 swing, 1 align,
 2 stance; :data:`SITUATION_CODES`), velocity = contact detected (1.0) or not (0.0), effort = leg load
 reference used at step ``k`` [N]."""
+SATURATION = '/foot/saturation'
+"""JointState ``JOINTS`` from ``icem_controller``, effort only: the command the control law asked for at
+step ``k`` before the controller's actuator limits (heave force [N], roll and pitch torque [N m] per foot).
+Where nothing saturates it equals ``/foot/effort_command``; where a mode hit its limit the two differ by
+what was cut. (The plant's own limits show in ``/foot/joint_states`` effort, what it applied; the
+observers are fed that, never this one: anti-windup.)"""
 PARAMETERS = '/foot/parameters'
 """``std_msgs/String`` (transient local) from each foot node when it starts and whenever a run-time change
 takes effect: JSON ``{"node": NAME, "from_step": k, "parameters": {"group.name": value, ...}}`` with the
@@ -60,19 +66,20 @@ FRAME = 'foot'
 
 TYPES: dict[str, str] = {
     JOINT_STATES: JOINT_STATE, CORNER_GAPS: JOINT_STATE, CORNER_FORCES: JOINT_STATE, COMMAND: JOINT_STATE,
-    MODES: JOINT_STATE, CONTROLLER_STATE: JOINT_STATE, PARAMETERS: STRING, CLOCK_TOPIC: CLOCK,
+    MODES: JOINT_STATE, CONTROLLER_STATE: JOINT_STATE, SATURATION: JOINT_STATE, PARAMETERS: STRING, CLOCK_TOPIC: CLOCK,
 }
 STAMPED = tuple(t for t in TYPES if t not in (PARAMETERS, CLOCK_TOPIC))
 """The topics whose messages carry the step in their header stamp."""
 PLANT_TOPICS = (JOINT_STATES, CORNER_GAPS, CORNER_FORCES)
-CONTROLLER_TOPICS = (COMMAND, MODES, CONTROLLER_STATE)
+CONTROLLER_TOPICS = (COMMAND, MODES, CONTROLLER_STATE, SATURATION)
 
 NAMES: dict[str, tuple[str, ...]] = {
     JOINT_STATES: JOINTS, CORNER_GAPS: CORNERS, CORNER_FORCES: CORNERS, COMMAND: JOINTS, MODES: MODE_NAMES,
-    CONTROLLER_STATE: FEET,
+    CONTROLLER_STATE: FEET, SATURATION: JOINTS,
 }
 ARRAYS: dict[str, str] = {
     JOINT_STATES: 'pve', CORNER_GAPS: 'p', CORNER_FORCES: 'e', COMMAND: 'e', MODES: 'pve', CONTROLLER_STATE: 'pve',
+    SATURATION: 'e',
 }
 """Which of position (p), velocity (v) and effort (e) each topic carries (the others are empty)."""
 

@@ -1,10 +1,12 @@
 """``icem_controller``: ICEM (or the position-controlled baseline) for both paddle feet, with the walking pattern.
 
-Inputs per step ``k`` (from ``paddle_foot_plant``): ``/foot/joint_states`` (pose and rate of both feet),
-``/foot/corner_gaps`` and ``/foot/corner_forces``. Outputs stamped ``t_k``: ``/foot/effort_command`` (heave
-force, roll and pitch torque per foot, for ``[t_k, t_{k+1})``), ``/foot/modes`` (the four gap modes and the
-four force modes per foot as the controller sees them, and the control active in each mode) and
-``/foot/controller_state`` (situation, contact, load reference per foot); see
+Inputs per step ``k`` (from ``paddle_foot_plant``): ``/foot/joint_states`` (pose and rate of both feet, and
+the command the plant applied, which feeds the observers), ``/foot/corner_gaps`` and ``/foot/corner_forces``.
+Outputs stamped ``t_k``: ``/foot/effort_command`` (heave force, roll and pitch torque per foot, for
+``[t_k, t_{k+1})``), ``/foot/modes`` (the four gap modes and the four force modes per foot as the controller
+sees them, and the control active in each mode), ``/foot/controller_state`` (situation, contact, load
+reference per foot) and ``/foot/saturation`` (the command asked for before the limits; the fault counter
+``saturated_steps`` counts the steps where a foot's command was cut); see
 :mod:`hadamard_contact_ros.foot.topics`.
 
 The walking pattern (:class:`~hadamard_contact_ros.foot.walking.WalkingPattern`, a pure function of time and
@@ -40,9 +42,10 @@ from hadamard_contact_ros.ros.responder_base import ResponderNode
 from hadamard_contact_ros.ros.runtime import main_of
 
 
-def parse_state(msg: JointState) -> tuple[np.ndarray, np.ndarray]:
-    pos, vel, _ = read_joint_state(msg, T.JOINTS, 'pv')
-    return np.array(pos).reshape(2, 3), np.array(vel).reshape(2, 3)
+def parse_state(msg: JointState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pose, rate and the command the plant applied, per foot."""
+    pos, vel, eff = read_joint_state(msg, T.JOINTS, 'pve')
+    return np.array(pos).reshape(2, 3), np.array(vel).reshape(2, 3), np.array(eff).reshape(2, 3)
 
 
 def parse_gaps(msg: JointState) -> np.ndarray:
@@ -67,9 +70,11 @@ class IcemControllerNode(ResponderNode):
         self.pattern = WalkingPattern(self.walking)
         self.ctrl = IcemController(p, self.walking)
         self.cstates: list[ControllerState] | None = None
+        self.saturated_steps = 0
         ts_ns = int(round(self.ts * 1e9))
         pub = lambda topic: self.create_publisher(JointState, topic, qos.LOOP)  # noqa: E731
         self.pub_cmd, self.pub_modes, self.pub_state = pub(T.COMMAND), pub(T.MODES), pub(T.CONTROLLER_STATE)
+        self.pub_sat = pub(T.SATURATION)
         self.w_cmd = JointStateWriter(T.JOINTS, ts_ns, T.FRAME)
         self.w_modes = JointStateWriter(T.MODE_NAMES, ts_ns, T.FRAME)
         self.w_state = JointStateWriter(T.FEET, ts_ns, T.FRAME)
@@ -83,6 +88,9 @@ class IcemControllerNode(ResponderNode):
         self.get_logger().info(f'{"ICEM" if p.icem else "baseline (position control)"} for both feet, '
                                f'{self.walking.steps} landings, {steps} steps of {self.ts:g} s')
 
+    def counters(self) -> dict[str, int]:
+        return {**super().counters(), 'saturated_steps': self.saturated_steps}
+
     def _publish_parameters(self, k: int) -> None:
         values = {**to_mapping(self.params.value, 'controller.'), **to_mapping(self.walking, 'walking.')}
         self.pub_params.publish(String(data=T.parameters_text(self.get_name(), values, k)))
@@ -94,10 +102,10 @@ class IcemControllerNode(ResponderNode):
             self._publish_parameters(k)
             self.get_logger().info(f'step {k}: now {"ICEM" if p.icem else "baseline"} (kp {p.kp:g}, '
                                    f'kv {p.kv:g}, dob_gain {p.dob_gain:g})')
-        q, qd = values['state']
+        q, qd, applied = values['state']
         gaps, forces = values['gaps'], values['forces']
         t = k * self.ts
-        meas = [FootMeasurement(k, t, q[f], qd[f], gaps[f], forces[f]) for f in (0, 1)]
+        meas = [FootMeasurement(k, t, q[f], qd[f], gaps[f], forces[f], applied[f]) for f in (0, 1)]
         plan = self.pattern.at(t)
         if self.cstates is None:
             self.cstates = [self.ctrl.initial_state(meas[f], plan.feet[f]) for f in (0, 1)]
@@ -106,6 +114,7 @@ class IcemControllerNode(ResponderNode):
             self.cstates[f], cmd, diag = self.ctrl.step(self.cstates[f], meas[f], plan.feet[f])
             commands.append(cmd)
             diags.append(diag)
+        self.saturated_steps += any(d.saturated for d in diags)
         return commands, diags
 
     def _publish(self, k: int, answer) -> None:
@@ -118,6 +127,7 @@ class IcemControllerNode(ResponderNode):
         self.pub_state.publish(self.w_state.fill(
             k, (float(d0.situation), float(d1.situation)), (float(d0.contact), float(d1.contact)),
             (d0.load_ref, d1.load_ref)))
+        self.pub_sat.publish(self.w_cmd.fill(k, effort=(*d0.reference, *d1.reference)))
 
 
 main = main_of(IcemControllerNode)
