@@ -51,12 +51,42 @@ def pids_of(out: Path) -> dict[str, int]:
     return json.loads(read_text(out / 'logs' / 'pids.json') or '{}')
 
 
-def wait_started(out: Path, proc, timeout: float = 90.0) -> dict[str, int]:
-    """Until both plants logged 'starting'; returns the node pids."""
+BILATERAL_PLANTS = ('master_plant', 'slave_plant')
+FOOT_PLANTS = ('paddle_foot_plant',)
+
+
+def wait_started(out: Path, proc, timeout: float = 90.0, plants: tuple[str, ...] = BILATERAL_PLANTS
+                 ) -> dict[str, int]:
+    """Until every plant of the run (the bilateral ones by default, or ``FOOT_PLANTS``) logged 'starting';
+    returns the node pids."""
     def started():
-        return all('starting:' in read_text(out / 'logs' / f'{p}.log') for p in ('master_plant', 'slave_plant'))
+        return all('starting:' in read_text(out / 'logs' / f'{p}.log') for p in plants)
     wait_for(started, timeout, 'the plants to start', proc)
     return pids_of(out)
+
+
+def signal_mid_run(proc, out: Path, node: str, sig: int, after_step: int,
+                   plants: tuple[str, ...] = BILATERAL_PLANTS, timeout: float = 120.0
+                   ) -> tuple[str, str, dict[str, int]]:
+    """Once the run's ``plants`` started and its ``/clock`` passed ``after_step``, send ``sig`` to ``node``;
+    then wait for the runner to end. Returns its (stdout, stderr) and the node pids. On the way out, always:
+    our client closed, the node continued (if it was stopped and still exists), the runner stopped."""
+    pids: dict[str, int] = {}
+    client = None
+    try:
+        pids = wait_started(out, proc, plants=plants)
+        client = DomainClient(domain_of(out, proc), 'fault_watcher')
+        wait_for(lambda: client.spin(0.05) or client.step > after_step, 60, f'the run to pass step {after_step}',
+                 proc)
+        signal_pid(pids[node], sig)
+        stdout, stderr = proc.communicate(timeout=timeout)
+    finally:
+        if client is not None:
+            client.close()
+        if pids:
+            signal_pid(pids[node], signal.SIGCONT)
+        stop_runner(proc)
+    return stdout, stderr, pids
 
 
 def fault_counters(log: Path) -> dict[str, int]:

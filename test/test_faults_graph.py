@@ -21,8 +21,8 @@ import pytest
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
-from fault_helpers import (DomainClient, domain_of, fault_counters, read_text, signal_pid, stop_runner, wait_for,
-                           wait_started)
+from fault_helpers import (DomainClient, domain_of, fault_counters, read_text, signal_mid_run, signal_pid, stop_runner,
+                           wait_for, wait_started)
 from graph_helpers import REPO, no_process_left, start_experiment
 from hadamard_contact_ros.bag.reader import open_bag
 from hadamard_contact_ros.bilateral import topics as T
@@ -330,20 +330,7 @@ def test_lockstep_stalled_controller_names_the_missing_input(tmp_path):
     out = tmp_path / 'stall'
     p = start_experiment(RUNNER, '--duration', '30', '--real-time-factor', '1.0', '--out', str(out),
                          '--set', 'master_plant.stall_timeout=3.0', '--set', 'slave_plant.stall_timeout=3.0')
-    pids = {}
-    client = None
-    try:
-        pids = wait_started(out, p)
-        client = DomainClient(domain_of(out, p), 'watcher')
-        wait_for(lambda: client.spin(0.05) or client.step > 200, 60, 'the run to pass step 200', p)
-        signal_pid(pids['bilateral_controller'], signal.SIGSTOP)
-        stdout, stderr = p.communicate(timeout=120)
-    finally:
-        if client is not None:
-            client.close()
-        if pids:
-            signal_pid(pids['bilateral_controller'], signal.SIGCONT)
-        stop_runner(p)
+    stdout, stderr, pids = signal_mid_run(p, out, 'bilateral_controller', signal.SIGSTOP, after_step=200)
     assert p.returncode == 1, stdout + stderr
     assert 'FAILED' in stderr and ('master_plant' in stderr or 'slave_plant' in stderr), stderr
     assert 'exit code 3' in stderr and 'waiting for /' in stderr and '_command' in stderr, stderr

@@ -94,12 +94,15 @@ def initial_states(pattern: WalkingPattern, plants: list[FootPlant], ctrl: IcemC
     return states, cstates
 
 
-def simulate(config: FootSimConfig | None = None) -> FootResult:
-    """One whole walk; see the module docstring for the order of a step."""
+def simulate(config: FootSimConfig | None = None, last_step: int | None = None) -> FootResult:
+    """One whole walk (``last_step``: only up to the state of that step, e.g. where a graph run stopped);
+    see the module docstring for the order of a step."""
     config = config or FootSimConfig()
     pattern, terrain, plants, ctrl = build(config)
     ts = config.plant.control_period
     n = int(round(pattern.duration / ts))
+    if last_step is not None:
+        n = min(n, last_step)
     shape = (n + 1, 2)
     r = {name: np.zeros(shape + extra) for name, extra in (
         ('foot_x', ()), ('plan_z', ()), ('plan_load', ()), ('q', (3,)), ('qd', (3,)), ('gaps', (4,)),
@@ -136,7 +139,8 @@ def simulate(config: FootSimConfig | None = None) -> FootResult:
             if k < n:
                 states[f] = plants[f].step(states[f], cmd)
     return FootResult(config=config, t=t_arr, com_x=com_x, zmp=zmp, plan_stance=plan_stance, control=control,
-                      situation=situation, saturated=saturated, landings=pattern.landings(), patches=list(terrain.patches), **r)
+                      situation=situation, saturated=saturated, landings=pattern.landings(),
+                      patches=list(terrain.patches), **r)
 
 
 def result_from_measurements(config: FootSimConfig, q: NDArray[np.float64], qd: NDArray[np.float64],
@@ -148,9 +152,10 @@ def result_from_measurements(config: FootSimConfig, q: NDArray[np.float64], qd: 
     """A :class:`FootResult` from per-step arrays recorded elsewhere (e.g. read from a bag of the graph),
     shapes ``(K+1, 2, n)`` indexed by step: the plan and the true ground are recomputed from ``config``
     (they are pure functions of it), and the modes from the given gaps and forces; without
-    ``command_reference`` (a bag without ``/foot/saturation``) it is NaN and nothing counts as saturated. Without sensor noise
-    the recorded gaps and forces are the truth, so :func:`~hadamard_contact_ros.foot.metrics.run_metrics`
-    gives the metrics of the run; with noise they are the readings and the metrics judge those."""
+    ``command_reference`` (a bag without ``/foot/saturation``) it is NaN and nothing counts as saturated.
+    Without sensor noise the recorded gaps and forces are the truth, so
+    :func:`~hadamard_contact_ros.foot.metrics.run_metrics` gives the metrics of the run; with noise they are
+    the readings and the metrics judge those."""
     pattern, terrain, plants, _ = build(config)
     n = q.shape[0]
     ts = config.plant.control_period
