@@ -1,16 +1,19 @@
 """The time guards of the real nodes, in-process and on a fake clock (no timing in the test): the
-free-running plant's command watchdog (zero force after ``command_timeout`` without commands, logged,
-resumed on the next fresh one), the refusal of stamps far ahead, in plants and responders, and the
-lockstep plant's stall limits (``start_timeout`` at step 0, ``stall_timeout`` after)."""
+free-running plants' command watchdog (zero force after ``command_timeout`` without commands, logged,
+resumed on the next fresh one; a bilateral plant and the paddle-foot plant), the refusal of stamps far
+ahead, in plants and responders, and the lockstep plant's stall limits (``start_timeout`` at step 0,
+``stall_timeout`` after)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 
 import pytest
 from rclpy.serialization import serialize_message
 
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.experiment.domain import DomainLease
+from hadamard_contact_ros.foot import topics as FT
 
 rclpy = pytest.importorskip('rclpy')
 
@@ -25,9 +28,20 @@ class FakeTime:
         return self.now
 
 
-def _nodes_on_fake_clock(monkeypatch, ros_args):
-    """A master plant and an operator in one context, the plant's monotonic clock faked, the start gate
-    passed; yields (plant, operator, clock)."""
+def _bilateral_nodes():
+    from sim_nodes.operator_node import OperatorNode
+    from sim_nodes.plant_node import PlantNode
+    return PlantNode('master'), OperatorNode()
+
+
+def _foot_plant():
+    from sim_nodes.paddle_foot_plant import PaddleFootPlantNode
+    return (PaddleFootPlantNode(),)
+
+
+def _nodes_on_fake_clock(monkeypatch, ros_args, make: Callable[[], tuple] = _bilateral_nodes):
+    """The nodes ``make()`` builds (a plant first; default a master plant and an operator) in one context,
+    the plants' monotonic clock faked, the plant's start gate passed; yields (*nodes, clock)."""
     lease = DomainLease()
     monkeypatch.setenv('ROS_DOMAIN_ID', str(lease.domain_id))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -44,24 +58,31 @@ def _nodes_on_fake_clock(monkeypatch, ros_args):
         orig_init(self, name, *a, **kw)
 
     monkeypatch.setattr(rn.Node, '__init__', init_in_ctx)
-    from sim_nodes.operator_node import OperatorNode
-    from sim_nodes.plant_node import PlantNode
-    plant, operator = PlantNode('master'), OperatorNode()
+    nodes = make()
     monkeypatch.setattr(rn.Node, '__init__', orig_init)
+    plant = nodes[0]
     plant._ready_to_start = lambda: []
     plant._start_gate()
-    yield plant, operator, clock
-    plant.destroy_node()
-    operator.destroy_node()
+    yield (*nodes, clock)
+    for node in nodes:
+        node.destroy_node()
     rclpy.shutdown(context=ctx)
     lease.release()
+
+
+FREE = ['-p', 'timing:=free_running', '-p', 'real_time_factor:=0.5', '-p', 'command_timeout:=0.02']
 
 
 @pytest.fixture
 def free_nodes(monkeypatch):
     # Defaults otherwise (Ts 1 ms, 3 s).
-    yield from _nodes_on_fake_clock(monkeypatch, ['-p', 'timing:=free_running', '-p', 'real_time_factor:=0.5',
-                                                  '-p', 'command_timeout:=0.02'])
+    yield from _nodes_on_fake_clock(monkeypatch, FREE)
+
+
+@pytest.fixture
+def free_foot(monkeypatch):
+    # The declared defaults (those of config/paddle_foot.yaml; Ts 1 ms), one landing.
+    yield from _nodes_on_fake_clock(monkeypatch, ['-p', 'walking.steps:=1', *FREE], _foot_plant)
 
 
 @pytest.fixture
@@ -74,30 +95,63 @@ def _feed(node, topic, msg):
     sub.callback(serialize_message(msg))
 
 
-def test_watchdog_zeroes_the_command_after_the_timeout_and_resumes(free_nodes):
-    plant, _, clock = free_nodes
-    period = plant.ts / 0.5  # wall time per tick at real_time_factor 0.5
+def _silent_controller(plant, clock, send_command: Callable[[int], None], send_others: Callable[[int], None],
+                       applied: Callable[[], object]) -> tuple[list, list[str], list[str]]:
+    """60 free-running ticks (2 ms of fake wall time each, real_time_factor 0.5): the controller answers
+    steps 0-9, is silent for 30 ticks, then answers again. Returns what the plant applied at each tick, and
+    the error and warning lines it logged."""
+    period = plant.ts / 0.5
     warnings, errors = [], []
     log = plant.get_logger()
     plant.get_logger = lambda: type('L', (), {'error': lambda s, t: errors.append(t),
                                               'warning': lambda s, t: warnings.append(t),
                                               'info': log.info})()
-    applied = []
+    out = []
     for k in range(60):
         clock.now += period
-        if k < 10 or k >= 40:  # the controller answers steps 0-9, then is silent, then answers again
-            _feed(plant, T.MASTER_COMMAND, joint_state(plant.step, [T.MASTER_JOINT], effort=[7.0]))
-        _feed(plant, T.MASTER_FORCE, wrench(plant.step, 0.0))
+        if k < 10 or k >= 40:
+            send_command(plant.step)
+        send_others(plant.step)
         plant._free_tick()
-        applied.append(plant.applied)
-    # 0.02 s simulated = 0.04 s wall = 20 ticks of 2 ms without a command: zero force until one arrives.
-    assert applied[:10] == [7.0] * 10
-    assert applied[10:30] == [7.0] * 20  # held (zero-order hold) while within the timeout
-    assert all(a == 0.0 for a in applied[31:40]) and applied[30] in (0.0, 7.0)
-    assert applied[40:] == [7.0] * 20
+        out.append(applied())
+    return out, errors, warnings
+
+
+def _assert_zeroed_after_the_timeout_and_resumed(plant, topic, applied, command, safe, errors, warnings):
+    # 0.02 s simulated = 0.04 s wall = 20 ticks of 2 ms without a command: the safe value until one arrives.
+    assert applied[:10] == [command] * 10
+    assert applied[10:30] == [command] * 20  # held (zero-order hold) while within the timeout
+    assert all(a == safe for a in applied[31:40]) and applied[30] in (safe, command)
+    assert applied[40:] == [command] * 20
     assert plant.watchdog_trips == 1 and 9 <= plant.watchdog_steps <= 10
-    assert len(errors) == 1 and 'watchdog: no /master/effort_command' in errors[0] and 'safe state' in errors[0]
-    assert any('watchdog: fresh /master/effort_command again' in w for w in warnings)
+    assert len(errors) == 1 and f'watchdog: no {topic}' in errors[0] and 'safe state' in errors[0], errors
+    assert any(f'watchdog: fresh {topic} again' in w for w in warnings)
+
+
+def test_watchdog_zeroes_the_command_after_the_timeout_and_resumes(free_nodes):
+    plant, _, clock = free_nodes
+    applied, errors, warnings = _silent_controller(
+        plant, clock, lambda k: _feed(plant, T.MASTER_COMMAND, joint_state(k, [T.MASTER_JOINT], effort=[7.0])),
+        lambda k: _feed(plant, T.MASTER_FORCE, wrench(k, 0.0)), lambda: plant.applied)
+    _assert_zeroed_after_the_timeout_and_resumed(plant, T.MASTER_COMMAND, applied, 7.0, 0.0, errors, warnings)
+
+
+def test_foot_watchdog_applies_zero_effort_after_the_timeout_and_resumes(free_foot):
+    """The paddle-foot plant declares ZERO_COMMAND as its command's safe value: both feet's actuators get
+    zero effort after command_timeout without a command, which the joint states' effort reports (so the
+    controller's observers know), once logged; fresh commands are taken again."""
+    from sim_nodes.paddle_foot_plant import ZERO_COMMAND
+    plant, clock = free_foot
+    assert plant.loop.value.command_timeout == 0.02 and plant.loop.value.timing == 'free_running'
+    command = (-150.0, 2.0, -3.0, -20.0, 0.5, 1.5)   # within the actuator limits: applied as sent
+    applied, errors, warnings = _silent_controller(
+        plant, clock, lambda k: _feed(plant, FT.COMMAND, joint_state(k, FT.JOINTS, effort=command)),
+        lambda k: None, lambda: tuple(float(v) for s in plant.states for v in s.applied))
+    _assert_zeroed_after_the_timeout_and_resumed(plant, FT.COMMAND, applied, command, ZERO_COMMAND, errors,
+                                                 warnings)
+    assert 'applying (0.0, 0.0, 0.0, 0.0, 0.0, 0.0) (the safe state)' in errors[0]
+    published = plant.measurements(plant.step)
+    assert tuple(float(v) for m in published for v in m.applied) == command
 
 
 def test_free_running_refuses_stamps_far_ahead(free_nodes):
