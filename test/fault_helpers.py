@@ -8,7 +8,8 @@ import os
 import re
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -65,27 +66,39 @@ def wait_started(out: Path, proc, timeout: float = 90.0, plants: tuple[str, ...]
     return pids_of(out)
 
 
-def signal_mid_run(proc, out: Path, node: str, sig: int, after_step: int,
-                   plants: tuple[str, ...] = BILATERAL_PLANTS, timeout: float = 120.0
-                   ) -> tuple[str, str, dict[str, int]]:
-    """Once the run's ``plants`` started and its ``/clock`` passed ``after_step``, send ``sig`` to ``node``;
-    then wait for the runner to end. Returns its (stdout, stderr) and the node pids. On the way out, always:
-    our client closed, the node continued (if it was stopped and still exists), the runner stopped."""
-    pids: dict[str, int] = {}
+@contextmanager
+def joined_run(proc, out: Path, after_step: int, plants: tuple[str, ...] = BILATERAL_PLANTS
+               ) -> Iterator[tuple['DomainClient', dict[str, int]]]:
+    """Once the run's ``plants`` started and its ``/clock`` passed ``after_step``: a :class:`DomainClient`
+    in the run's domain, and the node pids. On the way out, always: the client closed, the runner stopped."""
     client = None
     try:
         pids = wait_started(out, proc, plants=plants)
-        client = DomainClient(domain_of(out, proc), 'fault_watcher')
+        client = DomainClient(domain_of(out, proc), 'fault_injector')
         wait_for(lambda: client.spin(0.05) or client.step > after_step, 60, f'the run to pass step {after_step}',
                  proc)
-        signal_pid(pids[node], sig)
-        stdout, stderr = proc.communicate(timeout=timeout)
+        yield client, pids
     finally:
         if client is not None:
             client.close()
-        if pids:
-            signal_pid(pids[node], signal.SIGCONT)
         stop_runner(proc)
+
+
+def signal_mid_run(proc, out: Path, node: str, sig: int, after_step: int,
+                   plants: tuple[str, ...] = BILATERAL_PLANTS, timeout: float = 120.0,
+                   then: Callable[['DomainClient', dict[str, int]], None] | None = None
+                   ) -> tuple[str, str, dict[str, int]]:
+    """Once the run passed ``after_step`` (:func:`joined_run`), send ``sig`` to ``node``, call
+    ``then(client, pids)`` if given (e.g. to continue it later), and wait for the runner to end. Returns its
+    (stdout, stderr) and the node pids. The node is continued on the way out if it was stopped."""
+    with joined_run(proc, out, after_step, plants) as (client, pids):
+        try:
+            signal_pid(pids[node], sig)
+            if then is not None:
+                then(client, pids)
+            stdout, stderr = proc.communicate(timeout=timeout)
+        finally:
+            signal_pid(pids[node], signal.SIGCONT)
     return stdout, stderr, pids
 
 

@@ -1,7 +1,7 @@
 """Faults injected into the real paddle-foot graph (node processes over DDS, issue 6): the controller hangs
-(SIGSTOP) or dies (SIGKILL) in the middle of a lockstep walk. The runner is the one of
-``experiments/paddle_foot.sh``; every run leases its own ROS domain with localhost discovery; waits are
-generous bounds on conditions, never measurements.
+(SIGSTOP) or dies (SIGKILL) in the middle of a lockstep walk, or pauses in a free-running one. The
+runner is the one of ``experiments/paddle_foot.sh``; every run leases its own ROS domain with localhost
+discovery; waits are generous bounds on conditions, never measurements.
 """
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ import signal
 import numpy as np
 import pytest
 
-from fault_helpers import FOOT_PLANTS, read_text, signal_mid_run
+from fault_helpers import FOOT_PLANTS, fault_counters, read_text, signal_mid_run, signal_pid, wait_for
 from graph_helpers import no_process_left, start_experiment
-from hadamard_contact_ros.foot.bag_io import result_from_bag
+from hadamard_contact_ros.foot.bag_io import recorded_arrays, result_from_bag
 from hadamard_contact_ros.foot.config import load_config
 from hadamard_contact_ros.foot.simulate import simulate
 
@@ -83,3 +83,50 @@ def test_killed_controller_fails_loudly_and_leaves_a_readable_bag(tmp_path):
     k = _assert_bag_equals_simulate(out)
     assert k > 300
     print(f'\nfoot kill: controller killed, bag holds states 0..{k} equal to simulate')
+
+
+def test_free_running_watchdog_zeroes_both_feet_and_resumes(tmp_path):
+    """Free-running (plant and controller on their own timers, a quarter of real time), the controller is
+    paused (SIGSTOP) mid-walk: after command_timeout (0.05 s of simulated time) the plant applies zero effort
+    to both feet and logs it once, keeps walking the path, and takes the commands again when the
+    controller continues (SIGCONT); the walk ends with exit 0, and its bag reads with the hole in it."""
+    out = tmp_path / 'free'
+    plant_log = out / 'logs' / 'paddle_foot_plant.log'
+    p = start_experiment(RUNNER, '--icem', 'true', '--steps', '2', '--real-time-factor', '0.25', '--no-figures',
+                         '--out', str(out), '--set', 'paddle_foot_plant.timing=free_running',
+                         '--set', 'icem_controller.timing=free_running')
+
+    def pause(client, pids):
+        wait_for(lambda: client.spin(0.05) or 'watchdog: no /foot/effort_command' in read_text(plant_log), 60,
+                 'the watchdog to trip', p)
+        tripped = client.step
+        wait_for(lambda: client.spin(0.05) or client.step > tripped + 100, 60, '100 steps at zero effort', p)
+        signal_pid(pids['icem_controller'], signal.SIGCONT)
+
+    stdout, stderr, pids = signal_mid_run(p, out, 'icem_controller', signal.SIGSTOP, after_step=300,
+                                          plants=FOOT_PLANTS, then=pause)
+    assert p.returncode == 0, stdout + stderr
+    log = read_text(plant_log)
+    trips = re.findall(r'watchdog: no /foot/effort_command for ([\d.]+) s .* at step (\d+); applying '
+                       r'\(0\.0, 0\.0, 0\.0, 0\.0, 0\.0, 0\.0\) \(the safe state\)', log)
+    assert trips and 'watchdog: fresh /foot/effort_command again' in log, log[-2000:]
+    c = fault_counters(plant_log)
+    assert c['watchdog_trips'] == len(trips) and c['watchdog_steps'] > 100, c
+    assert no_process_left(pids) == []
+    r = result_from_bag(out / 'bag')
+    steps = len(r.t) - 1
+    assert steps == c['step']                      # the walk went to its end
+    applied = recorded_arrays(out / 'bag')['/foot/joint_states.effort']
+    zero = np.flatnonzero((applied == 0.0).all(axis=1))
+    zero = zero[zero > 10]                         # (before the first command arrived, it is zero too)
+    runs = np.split(zero, np.flatnonzero(np.diff(zero) > 1) + 1)
+    longest = max(runs, key=len)
+    assert len(longest) > 100 and np.any(applied[longest[-1] + 1:] != 0.0), len(longest)
+    # (the controller answers the states queued while it was stopped when it continues, so the bag holds
+    # commands for those steps too: late ones, which the plant's zero effort shows it did not apply then)
+    assert np.all(np.isfinite(r.q)) and np.all(np.isfinite(r.forces))
+    first_trip = float(trips[0][0])
+    print(f'\nfoot free-running: watchdog tripped {len(trips)}x (first after {first_trip:.3f} s without a command, '
+          f'at step {trips[0][1]}), {len(longest)} steps at zero effort, {c["watchdog_steps"]} watchdog steps; '
+          f'walk of {steps} steps finished, peak corner force {r.forces.max():.0f} N')
+

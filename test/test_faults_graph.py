@@ -21,8 +21,8 @@ import pytest
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
-from fault_helpers import (DomainClient, domain_of, fault_counters, read_text, signal_mid_run, signal_pid, stop_runner,
-                           wait_for, wait_started)
+from fault_helpers import (DomainClient, domain_of, fault_counters, joined_run, read_text, signal_mid_run, signal_pid,
+                           stop_runner, wait_for, wait_started)
 from graph_helpers import REPO, no_process_left, start_experiment
 from hadamard_contact_ros.bag.reader import open_bag
 from hadamard_contact_ros.bilateral import topics as T
@@ -86,11 +86,7 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     controller variant) are taken at the next step; the bag equals simulate with the change at that step."""
     out = tmp_path / 'params'
     p = start_experiment(RUNNER, '--duration', '3.0', '--real-time-factor', '1.0', '--out', str(out))
-    client = None
-    try:
-        wait_started(out, p)
-        client = DomainClient(domain_of(out, p))
-        wait_for(lambda: client.spin(0.05) or client.step > 100, 60, 'the run to pass step 100', p)
+    with joined_run(p, out, after_step=100) as (client, _):
         bad = client.set_parameters('master_plant', {'position_min': 5.0})[0]  # above position_max
         assert not bad.successful and 'position_max' in bad.reason, bad.reason
         # One request, one result per parameter (rcl_interfaces/srv/SetParameters is not atomic).
@@ -104,10 +100,6 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
                                                               'controller': 'position_symmetric_dob'})
         assert all(r.successful for r in good), [r.reason for r in good]
         stdout, stderr = p.communicate(timeout=120)
-    finally:
-        if client is not None:
-            client.close()
-        stop_runner(p)
     assert p.returncode == 0, stdout + stderr
     log = read_text(out / 'logs' / 'bilateral_controller.log')
     assert 'parameters accepted, applied at the next step' in log

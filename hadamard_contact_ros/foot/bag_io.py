@@ -11,6 +11,7 @@ the bag (or, for a bag without them, from a ``params.yaml`` beside it).
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -146,7 +147,9 @@ def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | N
     topic raise :class:`BagError`, or with ``conflicts='first'`` the first is kept and the others counted
     in ``report['conflicts']``. A run that ended early gives shorter arrays (states up to the last step
     recorded, answers up to one step less). The result has ``K+1`` states; the controller answers steps
-    ``0..K-1``, so the last row of ``command`` (never sent) is NaN.
+    ``0..K-1``, so the last row of ``command`` (never sent) is NaN. A free-running run (answers that do
+    not start at step 0, or with steps left out, e.g. while the controller was stopped) keeps every state;
+    steps without an answer have NaN commands and the controller's codes of the step before.
     """
     counts = report if report is not None else {}
     counts.update(malformed=0, conflicts=0, parameter_changes=0)
@@ -194,35 +197,48 @@ def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | N
         raise BagError(f'{path}: the plant\'s states do not start at t = 0 with period {cfg.plant.control_period} s')
     # /foot/saturation came later than the other answers: a bag without it still reads (no reference then)
     with_reference = T.SATURATION in present
-    n_answers = min(contiguous(t) for t in T.CONTROLLER_TOPICS if with_reference or t != T.SATURATION)
-    n = min(n_states - 1, n_answers)
-    if n < 1:
+    answers = [t for t in T.CONTROLLER_TOPICS if with_reference or t != T.SATURATION]
+    n_answers = min(contiguous(t) for t in answers)
+    # Lockstep, the answers are those of steps 0..m-1. Free-running, the controller answers the states it
+    # gets from its first one on (not necessarily step 0) and none while it is stopped: then every state
+    # counts, and a step without an answer has NaN commands, the controller's codes held from before.
+    free = any(ns > n_answers * ts_ns for t in answers for ns in per_topic[t])
+    n = n_states - 1 if free else min(n_states - 1, n_answers)
+    if n < 1 or not any(per_topic[T.COMMAND]):
         raise BagError(f'{path}: no step was answered (no commands recorded)')
 
     def table(topic: str, count: int) -> np.ndarray:
         data = per_topic[topic]
-        return np.array([data[k * ts_ns] for k in range(count)], dtype=float)
+        missing = (math.nan,) * (len(T.NAMES[topic]) * len(_READ[topic]))
+        return np.array([data.get(k * ts_ns, missing) for k in range(count)], dtype=float)
 
     js = table(T.JOINT_STATES, n + 1)          # position 6, velocity 6, effort 6
     q, qd = js[:, 0:6].reshape(-1, 2, 3), js[:, 6:12].reshape(-1, 2, 3)
     gaps = table(T.CORNER_GAPS, n + 1).reshape(-1, 2, 4)
     forces = table(T.CORNER_FORCES, n + 1).reshape(-1, 2, 4)
-    command = np.full((n + 1, 2, 3), np.nan)
-    command[:n] = table(T.COMMAND, n).reshape(-1, 2, 3)
-    modes = table(T.MODES, n)                  # gap modes 8, control 8, force modes 8
-    control = np.zeros((n + 1, 2, 4), dtype=np.int8)
-    control[:n] = modes[:, 8:16].reshape(-1, 2, 4)
-    control[n] = control[n - 1]
-    cs = table(T.CONTROLLER_STATE, n)          # situation 2, contact 2, load 2
-    situation = np.zeros((n + 1, 2), dtype=np.int8)
-    situation[:n], situation[n] = cs[:, 0:2], cs[n - 1, 0:2]
-    load_ref = np.zeros((n + 1, 2))
-    load_ref[:n], load_ref[n] = cs[:, 4:6], cs[n - 1, 4:6]
+    command = table(T.COMMAND, n + 1).reshape(-1, 2, 3)
+    command[n] = np.nan                        # the last state is never answered
+    modes = _held(table(T.MODES, n + 1))       # gap modes 8, control 8, force modes 8
+    control = modes[:, 8:16].reshape(-1, 2, 4).astype(np.int8)
+    cs = _held(table(T.CONTROLLER_STATE, n + 1))   # situation 2, contact 2, load 2
+    situation = cs[:, 0:2].astype(np.int8)
+    load_ref = cs[:, 4:6]
     reference = None
     if with_reference:
-        reference = np.full((n + 1, 2, 3), np.nan)
-        reference[:n] = table(T.SATURATION, n).reshape(-1, 2, 3)
+        reference = table(T.SATURATION, n + 1).reshape(-1, 2, 3)
+        reference[n] = np.nan
     return result_from_measurements(cfg, q, qd, gaps, forces, command, control, situation, load_ref, reference)
+
+
+def _held(rows: np.ndarray) -> np.ndarray:
+    """Rows that are NaN (no message for that step) take the row before (zeros before the first)."""
+    out = np.empty_like(rows)
+    last = np.zeros(rows.shape[1])
+    for k, row in enumerate(rows):
+        if not np.isnan(row).all():
+            last = row
+        out[k] = last
+    return out
 
 
 def recorded_arrays(path: str | Path) -> dict[str, np.ndarray]:
