@@ -1,22 +1,27 @@
 """Faults injected into the real paddle-foot graph (node processes over DDS, issue 6): the controller hangs
-(SIGSTOP) or dies (SIGKILL) in the middle of a lockstep walk, or pauses in a free-running one. The
-runner is the one of ``experiments/paddle_foot.sh``; every run leases its own ROS domain with localhost
-discovery; waits are generous bounds on conditions, never measurements.
+(SIGSTOP) or dies (SIGKILL) in the middle of a lockstep walk, or pauses in a free-running one; run-time
+parameter changes through the nodes' services. The runner is the one of ``experiments/paddle_foot.sh``;
+every run leases its own ROS domain with localhost discovery; waits are generous bounds on conditions,
+never measurements.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import re
 import signal
 
 import numpy as np
 import pytest
 
-from fault_helpers import FOOT_PLANTS, fault_counters, read_text, signal_mid_run, signal_pid, wait_for
+from fault_helpers import FOOT_PLANTS, fault_counters, joined_run, read_text, signal_mid_run, signal_pid, wait_for
 from graph_helpers import no_process_left, start_experiment
+from hadamard_contact_ros.foot import topics as T
 from hadamard_contact_ros.foot.bag_io import recorded_arrays, result_from_bag
 from hadamard_contact_ros.foot.config import load_config
 from hadamard_contact_ros.foot.simulate import simulate
+from test_graph_foot import assert_bag_equals
 
 pytestmark = pytest.mark.graph
 RUNNER = 'hadamard_contact_ros.experiment.paddle_foot'
@@ -130,3 +135,39 @@ def test_free_running_watchdog_zeroes_both_feet_and_resumes(tmp_path):
           f'at step {trips[0][1]}), {len(longest)} steps at zero effort, {c["watchdog_steps"]} watchdog steps; '
           f'walk of {steps} steps finished, peak corner force {r.forces.max():.0f} N')
 
+
+def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
+    """While the walk runs, through the nodes' set_parameters services: bad values and changes of the walk,
+    the time grid or the world are refused with the reason; good ones (gains and a heave limit) are taken at
+    the controller's next step and re-published on /foot/parameters, and the bag equals simulate with the
+    change at that step."""
+    out = tmp_path / 'params'
+    p = start_experiment(RUNNER, '--icem', 'true', '--steps', '6', '--real-time-factor', '1.0', '--no-figures',
+                         '--out', str(out))
+    with joined_run(p, out, after_step=300, plants=FOOT_PLANTS) as (client, _):
+        kp, step_length, period = client.set_parameters('icem_controller', {
+            'controller.kp': -5.0, 'walking.step_length': 0.3, 'controller.control_period': 0.002})
+        assert not kp.successful and 'controller.kp' in kp.reason, kp.reason
+        for r in (step_length, period):
+            assert not r.successful and 'cannot change at run time' in r.reason, r.reason
+        ground = client.set_parameters('paddle_foot_plant', {'terrain.height_error': 0.0})[0]
+        assert not ground.successful and 'cannot change at run time' in ground.reason, ground.reason
+        good = client.set_parameters('icem_controller', {'controller.kp': 3000.0, 'controller.kv': 110.0,
+                                                         'controller.heave_force_limit': 500.0})
+        assert all(r.successful for r in good), [r.reason for r in good]
+        stdout, stderr = p.communicate(timeout=180)
+    assert p.returncode == 0, stdout + stderr
+    found = re.findall(r'step (\d+): now ICEM \(kp 3000, kv 110, dob_gain 600\)',
+                       read_text(out / 'logs' / 'icem_controller.log'))
+    assert len(found) == 1
+    k = int(found[0])
+    cfg = load_config(out / 'params.yaml')
+    changed = dataclasses.replace(cfg.controller, kp=3000.0, kv=110.0, heave_force_limit=500.0)
+    offline = simulate(cfg, controller_changes={k: changed})
+    assert 300 < k < len(offline.t) - 1
+    graph = assert_bag_equals(out / 'bag', offline, tmp_path / 'offline')
+    command = graph[f'{T.COMMAND}.effort']
+    assert np.abs(command[k:, [0, 3]]).max() <= 500.0 + 1e-9
+    assert not np.allclose(command[k:], simulate(cfg).command[k:-1].reshape(-1, 6))   # the change did something
+    assert json.loads((out / 'metrics.json').read_text())['bag']['parameter_changes'] == 1
+    print(f'\nfoot run-time parameters: 4 refused, 3 taken at step {k}; bag equals simulate with the change there')

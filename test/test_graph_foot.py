@@ -59,6 +59,23 @@ def test_script_writes_bags_metrics_and_figures(both_run):
     assert (out / 'figures' / 'landing1_compare.png').stat().st_size > 10_000
 
 
+def assert_bag_equals(bag, offline, scratch) -> dict[str, np.ndarray]:
+    """Every recorded sample of the graph's ``bag`` equals the offline run's to 1e-9 (``offline`` written as
+    a bag into ``scratch`` and read the same way); the graph's arrays."""
+    write_result_bag(offline, scratch)
+    graph, expected = recorded_arrays(bag), recorded_arrays(scratch)
+    assert graph.keys() == expected.keys() == {f'{t}.{f}' for t in T.STAMPED for f, a in
+                                                (('position', 'p'), ('velocity', 'v'), ('effort', 'e'))
+                                                if a in T.ARRAYS[t]}
+    steps = len(offline.t) - 1
+    for key, g in graph.items():
+        rows = steps + 1 if key.split('.')[0] in T.PLANT_TOPICS else steps
+        assert g.shape == expected[key].shape and g.shape[0] == rows, key
+        assert np.all(np.isfinite(g)), key
+        np.testing.assert_allclose(g, expected[key], rtol=0, atol=1e-9, err_msg=key)
+    return graph
+
+
 @pytest.mark.parametrize('name', ['baseline', 'icem'])
 def test_graph_equals_simulate(both_run, name, tmp_path):
     """Every recorded sample of the graph equals the offline run of the same params file to 1e-9."""
@@ -66,16 +83,8 @@ def test_graph_equals_simulate(both_run, name, tmp_path):
     cfg = load_config(d / 'params.yaml')
     assert cfg.controller.icem == (name == 'icem') and cfg.walking.steps == 1
     offline = simulate(cfg)
-    write_result_bag(offline, tmp_path / 'offline')
-    graph, expected = recorded_arrays(d / 'bag'), recorded_arrays(tmp_path / 'offline')
-    assert graph.keys() == expected.keys() == {f'{t}.{f}' for t in T.STAMPED for f, a in
-                                                (('position', 'p'), ('velocity', 'v'), ('effort', 'e'))
-                                                if a in T.ARRAYS[t]}
-    for key, g in graph.items():
-        rows = STEPS + 1 if key.split('.')[0] in T.PLANT_TOPICS else STEPS
-        assert g.shape == expected[key].shape and g.shape[0] == rows, key
-        assert np.all(np.isfinite(g)), key
-        np.testing.assert_allclose(g, expected[key], rtol=0, atol=1e-9, err_msg=key)
+    assert len(offline.t) == STEPS + 1
+    graph = assert_bag_equals(d / 'bag', offline, tmp_path / 'offline')
     # the landing happened: the foot carried the body
     forces = graph['/foot/corner_forces.effort']
     assert forces.sum(axis=1).max() > 0.9 * cfg.walking.body_mass * cfg.walking.gravity

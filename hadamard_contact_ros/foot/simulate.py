@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from hadamard_contact_ros.foot.controller import ControllerState, IcemController
 from hadamard_contact_ros.foot.dynamics import FootPlant, FootState
 from hadamard_contact_ros.foot.geometry import force_modes, gap_modes
-from hadamard_contact_ros.foot.params import FootSimConfig
+from hadamard_contact_ros.foot.params import FootSimConfig, IcemControllerParams
 from hadamard_contact_ros.foot.terrain import Terrain
 from hadamard_contact_ros.foot.walking import STANCE, WalkingPattern
 
@@ -94,11 +94,16 @@ def initial_states(pattern: WalkingPattern, plants: list[FootPlant], ctrl: IcemC
     return states, cstates
 
 
-def simulate(config: FootSimConfig | None = None, last_step: int | None = None) -> FootResult:
-    """One whole walk (``last_step``: only up to the state of that step, e.g. where a graph run stopped);
-    see the module docstring for the order of a step."""
+def simulate(config: FootSimConfig | None = None, last_step: int | None = None,
+             controller_changes: dict[int, IcemControllerParams] | None = None) -> FootResult:
+    """One whole walk; see the module docstring for the order of a step.
+
+    ``last_step``: only up to the state of that step (e.g. where a graph run stopped).
+    ``controller_changes`` maps a step to the :class:`IcemControllerParams` used from that step on: what a
+    run-time parameter change does to ``icem_controller`` (a new control law, the controller state kept)."""
     config = config or FootSimConfig()
     pattern, terrain, plants, ctrl = build(config)
+    changes = controller_changes or {}
     ts = config.plant.control_period
     n = int(round(pattern.duration / ts))
     if last_step is not None:
@@ -117,6 +122,8 @@ def simulate(config: FootSimConfig | None = None, last_step: int | None = None) 
     states, cstates = initial_states(pattern, plants, ctrl)
     for k in range(n + 1):
         t = k * ts
+        if k in changes:
+            ctrl = IcemController(changes[k], config.walking)
         meas = [plants[f].measure(states[f]) for f in (0, 1)]
         plan = pattern.at(t)
         com_x[k], zmp[k] = plan.com_x, plan.zmp
