@@ -90,6 +90,9 @@ def test_killed_controller_fails_loudly_and_leaves_a_readable_bag(tmp_path):
     print(f'\nfoot kill: controller killed, bag holds states 0..{k} equal to simulate')
 
 
+TRIP = re.compile(r'watchdog: no /foot/effort_command for [\d.]+ s .* at step (\d+);')
+
+
 def test_free_running_watchdog_zeroes_both_feet_and_resumes(tmp_path):
     """Free-running (plant and controller on their own timers, a quarter of real time), the controller is
     paused (SIGSTOP) mid-walk: after command_timeout (0.05 s of simulated time) the plant applies zero effort
@@ -102,10 +105,11 @@ def test_free_running_watchdog_zeroes_both_feet_and_resumes(tmp_path):
                          '--set', 'icem_controller.timing=free_running')
 
     def pause(client, pids):
-        wait_for(lambda: client.spin(0.05) or 'watchdog: no /foot/effort_command' in read_text(plant_log), 60,
-                 'the watchdog to trip', p)
-        tripped = client.step
-        wait_for(lambda: client.spin(0.05) or client.step > tripped + 100, 60, '100 steps at zero effort', p)
+        trip = wait_for(lambda: client.spin(0.05) or TRIP.search(read_text(plant_log)), 60, 'the watchdog to trip',
+                        p)
+        # (the plant's step from its log: our /clock may lag behind it, never run ahead)
+        tripped = int(trip.group(1))
+        wait_for(lambda: client.spin(0.05) or client.step > tripped + 150, 60, '150 steps at zero effort', p)
         signal_pid(pids['icem_controller'], signal.SIGCONT)
 
     stdout, stderr, pids = signal_mid_run(p, out, 'icem_controller', signal.SIGSTOP, after_step=300,
