@@ -8,7 +8,8 @@ import os
 import re
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -51,12 +52,54 @@ def pids_of(out: Path) -> dict[str, int]:
     return json.loads(read_text(out / 'logs' / 'pids.json') or '{}')
 
 
-def wait_started(out: Path, proc, timeout: float = 90.0) -> dict[str, int]:
-    """Until both plants logged 'starting'; returns the node pids."""
+BILATERAL_PLANTS = ('master_plant', 'slave_plant')
+FOOT_PLANTS = ('paddle_foot_plant',)
+
+
+def wait_started(out: Path, proc, timeout: float = 90.0, plants: tuple[str, ...] = BILATERAL_PLANTS
+                 ) -> dict[str, int]:
+    """Until every plant of the run (the bilateral ones by default, or ``FOOT_PLANTS``) logged 'starting';
+    returns the node pids."""
     def started():
-        return all('starting:' in read_text(out / 'logs' / f'{p}.log') for p in ('master_plant', 'slave_plant'))
+        return all('starting:' in read_text(out / 'logs' / f'{p}.log') for p in plants)
     wait_for(started, timeout, 'the plants to start', proc)
     return pids_of(out)
+
+
+@contextmanager
+def joined_run(proc, out: Path, after_step: int, plants: tuple[str, ...] = BILATERAL_PLANTS
+               ) -> Iterator[tuple['DomainClient', dict[str, int]]]:
+    """Once the run's ``plants`` started and its ``/clock`` passed ``after_step``: a :class:`DomainClient`
+    in the run's domain, and the node pids. On the way out, always: the client closed, the runner stopped."""
+    client = None
+    try:
+        pids = wait_started(out, proc, plants=plants)
+        client = DomainClient(domain_of(out, proc), 'fault_injector')
+        wait_for(lambda: client.spin(0.05) or client.step > after_step, 60, f'the run to pass step {after_step}',
+                 proc)
+        yield client, pids
+    finally:
+        if client is not None:
+            client.close()
+        stop_runner(proc)
+
+
+def signal_mid_run(proc, out: Path, node: str, sig: int, after_step: int,
+                   plants: tuple[str, ...] = BILATERAL_PLANTS, timeout: float = 120.0,
+                   then: Callable[['DomainClient', dict[str, int]], None] | None = None
+                   ) -> tuple[str, str, dict[str, int]]:
+    """Once the run passed ``after_step`` (:func:`joined_run`), send ``sig`` to ``node``, call
+    ``then(client, pids)`` if given (e.g. to continue it later), and wait for the runner to end. Returns its
+    (stdout, stderr) and the node pids. The node is continued on the way out if it was stopped."""
+    with joined_run(proc, out, after_step, plants) as (client, pids):
+        try:
+            signal_pid(pids[node], sig)
+            if then is not None:
+                then(client, pids)
+            stdout, stderr = proc.communicate(timeout=timeout)
+        finally:
+            signal_pid(pids[node], signal.SIGCONT)
+    return stdout, stderr, pids
 
 
 def fault_counters(log: Path) -> dict[str, int]:

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fault_helpers import fault_counters
 from graph_helpers import REPO, no_process_left
 from hadamard_contact_ros.experiment.domain import DomainLease
 from hadamard_contact_ros.foot import topics as T
@@ -58,6 +59,23 @@ def test_script_writes_bags_metrics_and_figures(both_run):
     assert (out / 'figures' / 'landing1_compare.png').stat().st_size > 10_000
 
 
+def assert_bag_equals(bag, offline, scratch) -> dict[str, np.ndarray]:
+    """Every recorded sample of the graph's ``bag`` equals the offline run's to 1e-9 (``offline`` written as
+    a bag into ``scratch`` and read the same way); the graph's arrays."""
+    write_result_bag(offline, scratch)
+    graph, expected = recorded_arrays(bag), recorded_arrays(scratch)
+    assert graph.keys() == expected.keys() == {f'{t}.{f}' for t in T.STAMPED for f, a in
+                                                (('position', 'p'), ('velocity', 'v'), ('effort', 'e'))
+                                                if a in T.ARRAYS[t]}
+    steps = len(offline.t) - 1
+    for key, g in graph.items():
+        rows = steps + 1 if key.split('.')[0] in T.PLANT_TOPICS else steps
+        assert g.shape == expected[key].shape and g.shape[0] == rows, key
+        assert np.all(np.isfinite(g)), key
+        np.testing.assert_allclose(g, expected[key], rtol=0, atol=1e-9, err_msg=key)
+    return graph
+
+
 @pytest.mark.parametrize('name', ['baseline', 'icem'])
 def test_graph_equals_simulate(both_run, name, tmp_path):
     """Every recorded sample of the graph equals the offline run of the same params file to 1e-9."""
@@ -65,19 +83,28 @@ def test_graph_equals_simulate(both_run, name, tmp_path):
     cfg = load_config(d / 'params.yaml')
     assert cfg.controller.icem == (name == 'icem') and cfg.walking.steps == 1
     offline = simulate(cfg)
-    write_result_bag(offline, tmp_path / 'offline')
-    graph, expected = recorded_arrays(d / 'bag'), recorded_arrays(tmp_path / 'offline')
-    assert graph.keys() == expected.keys() == {f'{t}.{f}' for t in T.STAMPED for f, a in
-                                                (('position', 'p'), ('velocity', 'v'), ('effort', 'e'))
-                                                if a in T.ARRAYS[t]}
-    for key, g in graph.items():
-        rows = STEPS + 1 if key.split('.')[0] in T.PLANT_TOPICS else STEPS
-        assert g.shape == expected[key].shape and g.shape[0] == rows, key
-        assert np.all(np.isfinite(g)), key
-        np.testing.assert_allclose(g, expected[key], rtol=0, atol=1e-9, err_msg=key)
+    assert len(offline.t) == STEPS + 1
+    graph = assert_bag_equals(d / 'bag', offline, tmp_path / 'offline')
     # the landing happened: the foot carried the body
     forces = graph['/foot/corner_forces.effort']
     assert forces.sum(axis=1).max() > 0.9 * cfg.walking.body_mass * cfg.walking.gravity
+
+
+def test_saturation_is_visible_and_counted(both_run):
+    """The baseline's heave command sits at its 1200 N limit for most of the stance on the 15 mm height
+    error: ``/foot/saturation`` (compared with simulate above) carries the larger force it asked for, and
+    the controller's ``saturated_steps`` counter (log and /diagnostics) counts those steps; ICEM never
+    saturates."""
+    for name in ('baseline', 'icem'):
+        d = both_run / name
+        offline = simulate(load_config(d / 'params.yaml'))
+        expected = int(offline.saturated[:-1].any(axis=1).sum())   # the last state is not answered
+        assert fault_counters(d / 'logs' / 'icem_controller.log').get('saturated_steps', 0) == expected, name
+        rec = recorded_arrays(d / 'bag')
+        asked, sent = rec[f'{T.SATURATION}.effort'], rec[f'{T.COMMAND}.effort']
+        cut = int((np.abs(asked - sent) > 0).any(axis=1).sum())
+        assert cut == expected and (expected > 500 if name == 'baseline' else expected == 0), (name, cut)
+        assert np.abs(sent[:, [0, 3]]).max() <= 1200.0 + 1e-9
 
 
 def test_icem_beats_the_baseline_on_height_error(both_run):
@@ -203,8 +230,7 @@ def test_malformed_foot_inputs_are_rejected_and_counted(foot_nodes):
     subs = _subs(ctrl)
     total = 0
     for topic, names in ((T.JOINT_STATES, T.JOINTS), (T.CORNER_GAPS, T.CORNERS), (T.CORNER_FORCES, T.CORNERS)):
-        for msg in _malformed(names, T.ARRAYS[topic].replace('e', '') if topic == T.JOINT_STATES
-                              else T.ARRAYS[topic], 0):
+        for msg in _malformed(names, T.ARRAYS[topic], 0):
             subs[topic].callback(msg)
             total += 1
             assert ctrl.rejects.counts['rejected'] == total, (topic, msg)

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from hadamard_contact_ros.foot.controller import ControllerState, IcemController
 from hadamard_contact_ros.foot.dynamics import FootPlant, FootState
 from hadamard_contact_ros.foot.geometry import force_modes, gap_modes
-from hadamard_contact_ros.foot.params import FootSimConfig
+from hadamard_contact_ros.foot.params import FootSimConfig, IcemControllerParams
 from hadamard_contact_ros.foot.terrain import Terrain
 from hadamard_contact_ros.foot.walking import STANCE, WalkingPattern
 
@@ -48,11 +48,13 @@ class FootResult:
     forces_measured: NDArray[np.float64]   # (K+1, 2, 4) what the force sensors read (noise)
     ground: NDArray[np.float64]            # (K+1, 2, 4) true ground height under the corners (analysis only)
     command: NDArray[np.float64]           # (K+1, 2, 3) heave force, roll torque, pitch torque
+    command_reference: NDArray[np.float64]  # (K+1, 2, 3) the command asked for before the controller's limits
     gap_modes: NDArray[np.float64]         # (K+1, 2, 4) controller's view (from the measured gaps)
     force_modes: NDArray[np.float64]       # (K+1, 2, 4) controller's view (from the measured forces)
     control: NDArray[np.int8]              # (K+1, 2, 4) control per mode (controller.POSITION, ...)
     situation: NDArray[np.int8]            # (K+1, 2)
     load_ref: NDArray[np.float64]          # (K+1, 2)
+    saturated: NDArray[np.bool_]           # (K+1, 2) the controller cut the command at a limit
     landings: list[tuple[int, int, float]] = field(default_factory=list)   # (j, foot, planned touchdown)
     patches: list = field(default_factory=list)
 
@@ -92,25 +94,36 @@ def initial_states(pattern: WalkingPattern, plants: list[FootPlant], ctrl: IcemC
     return states, cstates
 
 
-def simulate(config: FootSimConfig | None = None) -> FootResult:
-    """One whole walk; see the module docstring for the order of a step."""
+def simulate(config: FootSimConfig | None = None, last_step: int | None = None,
+             controller_changes: dict[int, IcemControllerParams] | None = None) -> FootResult:
+    """One whole walk; see the module docstring for the order of a step.
+
+    ``last_step``: only up to the state of that step (e.g. where a graph run stopped).
+    ``controller_changes`` maps a step to the :class:`IcemControllerParams` used from that step on: what a
+    run-time parameter change does to ``icem_controller`` (a new control law, the controller state kept)."""
     config = config or FootSimConfig()
     pattern, terrain, plants, ctrl = build(config)
+    changes = controller_changes or {}
     ts = config.plant.control_period
     n = int(round(pattern.duration / ts))
+    if last_step is not None:
+        n = min(n, last_step)
     shape = (n + 1, 2)
     r = {name: np.zeros(shape + extra) for name, extra in (
         ('foot_x', ()), ('plan_z', ()), ('plan_load', ()), ('q', (3,)), ('qd', (3,)), ('gaps', (4,)),
         ('forces', (4,)), ('gaps_measured', (4,)), ('forces_measured', (4,)), ('ground', (4,)),
-        ('command', (3,)), ('gap_modes', (4,)), ('force_modes', (4,)), ('load_ref', ()))}
+        ('command', (3,)), ('command_reference', (3,)), ('gap_modes', (4,)), ('force_modes', (4,)), ('load_ref', ()))}
     plan_stance = np.zeros(shape, dtype=bool)
     control = np.zeros(shape + (4,), dtype=np.int8)
     situation = np.zeros(shape, dtype=np.int8)
+    saturated = np.zeros(shape, dtype=bool)
     com_x, zmp, t_arr = np.zeros(n + 1), np.zeros(n + 1), np.arange(n + 1) * ts
 
     states, cstates = initial_states(pattern, plants, ctrl)
     for k in range(n + 1):
         t = k * ts
+        if k in changes:
+            ctrl = IcemController(changes[k], config.walking)
         meas = [plants[f].measure(states[f]) for f in (0, 1)]
         plan = pattern.at(t)
         com_x[k], zmp[k] = plan.com_x, plan.zmp
@@ -125,6 +138,7 @@ def simulate(config: FootSimConfig | None = None) -> FootResult:
             r['gaps'][k, f], r['forces'][k, f] = plants[f].truth(states[f])
             r['ground'][k, f] = plants[f].ground_heights(t)
             r['command'][k, f] = cmd
+            r['command_reference'][k, f], saturated[k, f] = diag.reference, diag.saturated
             r['gap_modes'][k, f], r['force_modes'][k, f] = diag.gap_modes, diag.force_modes
             control[k, f] = diag.control
             situation[k, f] = diag.situation
@@ -132,19 +146,23 @@ def simulate(config: FootSimConfig | None = None) -> FootResult:
             if k < n:
                 states[f] = plants[f].step(states[f], cmd)
     return FootResult(config=config, t=t_arr, com_x=com_x, zmp=zmp, plan_stance=plan_stance, control=control,
-                      situation=situation, landings=pattern.landings(), patches=list(terrain.patches), **r)
+                      situation=situation, saturated=saturated, landings=pattern.landings(),
+                      patches=list(terrain.patches), **r)
 
 
 def result_from_measurements(config: FootSimConfig, q: NDArray[np.float64], qd: NDArray[np.float64],
                              gaps: NDArray[np.float64], forces: NDArray[np.float64],
                              command: NDArray[np.float64], control: NDArray[np.int8] | None = None,
                              situation: NDArray[np.int8] | None = None,
-                             load_ref: NDArray[np.float64] | None = None) -> FootResult:
+                             load_ref: NDArray[np.float64] | None = None,
+                             command_reference: NDArray[np.float64] | None = None) -> FootResult:
     """A :class:`FootResult` from per-step arrays recorded elsewhere (e.g. read from a bag of the graph),
     shapes ``(K+1, 2, n)`` indexed by step: the plan and the true ground are recomputed from ``config``
-    (they are pure functions of it), and the modes from the given gaps and forces. Without sensor noise
-    the recorded gaps and forces are the truth, so :func:`~hadamard_contact_ros.foot.metrics.run_metrics`
-    gives the metrics of the run; with noise they are the readings and the metrics judge those."""
+    (they are pure functions of it), and the modes from the given gaps and forces; without
+    ``command_reference`` (a bag without ``/foot/saturation``) it is NaN and nothing counts as saturated.
+    Without sensor noise the recorded gaps and forces are the truth, so
+    :func:`~hadamard_contact_ros.foot.metrics.run_metrics` gives the metrics of the run; with noise they are
+    the readings and the metrics judge those."""
     pattern, terrain, plants, _ = build(config)
     n = q.shape[0]
     ts = config.plant.control_period
@@ -171,4 +189,15 @@ def result_from_measurements(config: FootSimConfig, q: NDArray[np.float64], qd: 
         control=np.zeros((n, 2, 4), dtype=np.int8) if control is None else np.asarray(control, dtype=np.int8),
         situation=np.zeros((n, 2), dtype=np.int8) if situation is None else np.asarray(situation, dtype=np.int8),
         load_ref=np.zeros((n, 2)) if load_ref is None else np.asarray(load_ref, dtype=float),
+        command_reference=(np.full((n, 2, 3), np.nan) if command_reference is None
+                           else np.asarray(command_reference, dtype=float)),
+        saturated=_cut(command, command_reference),
         landings=pattern.landings(), patches=list(terrain.patches))
+
+
+def _cut(command: NDArray[np.float64], reference: NDArray[np.float64] | None) -> NDArray[np.bool_]:
+    """Per step and foot: the command differs from the one asked for (a NaN row, never sent, does not)."""
+    command = np.asarray(command, dtype=float)
+    if reference is None:
+        return np.zeros(command.shape[:2], dtype=bool)
+    return (np.abs(np.asarray(reference, dtype=float) - command) > 0.0).any(axis=-1)
