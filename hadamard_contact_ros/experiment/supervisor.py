@@ -69,7 +69,8 @@ class Supervisor:
         proc = self.procs[name]
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if text in proc.log.read_text(errors='replace'):
+            # Past the log's first line, the command line, which may contain ``text`` (an --out path).
+            if text in proc.log.read_text(errors='replace').partition('\n')[2]:
                 return
             if proc.poll() is not None:
                 raise ExperimentError(f'{name} exited with code {proc.poll()} before it was ready; log '
@@ -92,11 +93,16 @@ class Supervisor:
         return [p for n, p in self.procs.items() if (names is None or n in names) and p.poll() is not None]
 
     def stop(self, names: Sequence[str], grace: float = 10.0) -> dict[str, int]:
-        """SIGINT the named processes, SIGKILL whatever is left after ``grace`` s; their exit codes."""
+        """SIGINT the named processes, SIGKILL whatever is left after ``grace`` s; their exit codes.
+
+        Each SIGINT is followed by SIGCONT: a stopped process (SIGSTOP, ^Z, a debugger's halt) keeps SIGINT
+        pending until it runs again, so without it a hung node always cost the whole grace before SIGKILL.
+        """
         procs = [self.procs[n] for n in names if n in self.procs]
         for p in procs:
             if p.poll() is None:
                 _signal_group(p.pid, signal.SIGINT)
+                _signal_group(p.pid, signal.SIGCONT)
         deadline = time.monotonic() + grace
         for p in procs:
             while p.poll() is None and time.monotonic() < deadline:
