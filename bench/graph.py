@@ -67,7 +67,7 @@ def run(mode: str = 'lockstep', duration: float = 3.0, executor: str = 'events',
     out = keep or Path(tempfile.mkdtemp(prefix=f'hcr-bench-{mode}-'))
     out.mkdir(parents=True, exist_ok=True)
     params_file = out / 'params.yaml'
-    eff = B.effective_params(DEFAULT_CONFIG, sets, all_in_one)
+    eff = B.effective_params(DEFAULT_CONFIG, sets)
     for item in patch or []:  # after the runner's own settings (use_sim_time ...), for experiments
         key, _, val = item.partition('=')
         node, _, name = key.partition('.')

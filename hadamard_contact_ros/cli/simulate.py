@@ -79,7 +79,7 @@ def run_paddle_foot(config: Path, runs: dict[bool, list[str]], out: Path, storag
 
     results, metrics = {}, {}
     for icem, sets in runs.items():
-        sections = effective_sections(config, sets, False)
+        sections = effective_sections(config, sets)
         cfg = config_of(sections)
         name = 'icem' if icem else 'baseline'
         where = out if len(runs) == 1 else out / name

@@ -38,7 +38,7 @@ EXECUTABLES = {'master_plant': 'master_plant', 'slave_plant': 'slave_plant', 'op
                'environment': 'environment', 'bilateral_controller': 'bilateral_controller'}
 
 
-def effective_params(config: Path, sets: list[str], all_in_one: bool) -> dict[str, Any]:
+def effective_params(config: Path, sets: list[str]) -> dict[str, Any]:
     """The params file of the run: ``config`` with the overrides and the graph's own settings merged in.
 
     Written to ``DIR/params.yaml`` and given to every node, so the run's parameters are on record and the
@@ -49,7 +49,10 @@ def effective_params(config: Path, sets: list[str], all_in_one: bool) -> dict[st
         sections.setdefault(node, {}).update(vals)
     for node in NODES:
         sec = sections.setdefault(node, {})
-        sec['use_sim_time'] = node not in PLANTS and not all_in_one
+        # No node of the graph reads the ROS clock: answers are stamped with the step of their inputs and the
+        # plants count steps themselves. With use_sim_time each answering node would subscribe to /clock
+        # (rclpy's TimeSource), one more delivery per node and step for nothing.
+        sec['use_sim_time'] = False
         if node in PLANTS:
             sec.setdefault('min_subscribers', 3)  # controller, operator or environment, recorder
     return {name: {'ros__parameters': vals} for name, vals in sections.items()}
@@ -80,7 +83,7 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
     if bag.exists():
         raise ExperimentError(f'{bag} exists already; choose another --out')
     params_file = out / 'params.yaml'
-    params_file.write_text(yaml.safe_dump(effective_params(config, sets, all_in_one), sort_keys=False))
+    params_file.write_text(yaml.safe_dump(effective_params(config, sets), sort_keys=False))
     specs = graph_specs(params_file, all_in_one, executor)
     answering = [s for s in specs if s.name not in PLANTS and not all_in_one]
     finishing = [s for s in specs if s.name in PLANTS or all_in_one]

@@ -72,7 +72,7 @@ def _typed(name: str, value: Any) -> Any:
     return value
 
 
-def effective_sections(config: Path, sets: list[str], all_in_one: bool) -> dict[str, dict[str, Any]]:
+def effective_sections(config: Path, sets: list[str]) -> dict[str, dict[str, Any]]:
     """The run's params file (flat names per section): ``config`` with the overrides and the graph's own
     settings merged in, every value typed as declared. Checked like the nodes check it."""
     sections = load_sections(config, parse_overrides(sets))
@@ -81,7 +81,7 @@ def effective_sections(config: Path, sets: list[str], all_in_one: bool) -> dict[
     sections.setdefault(CONTROLLER, {})
     sections[PLANT]['use_sim_time'] = False
     sections[PLANT].setdefault('min_subscribers', 2)  # the controller and the recorder
-    sections[CONTROLLER]['use_sim_time'] = not all_in_one
+    sections[CONTROLLER]['use_sim_time'] = False  # it never reads the ROS clock (see bilateral.effective_params)
     return {sec: {k: _typed(k, v) for k, v in vals.items()} for sec, vals in sections.items()}
 
 
@@ -99,7 +99,7 @@ def graph_of(params_file: Path, bag: Path, storage: str, all_in_one: bool, execu
 def run_graph(config: Path, sets: list[str], out: Path, storage: str, all_in_one: bool, executor: str,
               timeout: float) -> dict[str, Any]:
     """One run of the graph into ``out``; returns the run summary (raises :class:`ExperimentError`)."""
-    sections = effective_sections(config, sets, all_in_one)
+    sections = effective_sections(config, sets)
     cfg = config_of(sections)
     out.mkdir(parents=True, exist_ok=True)
     bag = out / 'bag'
