@@ -164,3 +164,12 @@ def test_sigint_mid_run_closes_a_complete_bag(tmp_path: Path, domain: int) -> No
     assert final.startswith(f'recorded {len(got)} messages on 1 topics')
     meta = yaml.safe_load((tmp_path / 'stopped' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['message_count'] == len(got)  # closed: metadata.yaml matches the data
+
+
+def test_clock_time_from_cdr_in_both_byte_orders() -> None:
+    from hadamard_contact_ros.bag import serialize
+    from hadamard_contact_ros.bag.recorder_node import clock_ns
+    data = serialize({'clock': {'sec': 12, 'nanosec': 345_000_000}}, 'rosgraph_msgs/msg/Clock')
+    assert clock_ns(data) == 12_345_000_000
+    big = b'\x00\x00\x00\x00' + (12).to_bytes(4, 'big') + (345_000_000).to_bytes(4, 'big')
+    assert clock_ns(big) == 12_345_000_000

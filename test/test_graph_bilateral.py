@@ -82,6 +82,18 @@ def test_every_message_recorded_once(lockstep_run):
         assert counts[t] == 600, t
 
 
+def test_bag_time_is_simulated_time(lockstep_run):
+    """The recorder (use_sim_time) timestamps with the recorded /clock: each tick with its own time, every
+    message within the run's simulated time, never the wall clock."""
+    from hadamard_contact_ros.bag import bag_info, read_messages
+    info = bag_info(lockstep_run / 'bag')
+    assert 0 <= info.start_ns <= info.end_ns <= 600_000_000
+    ticks = [(t_ns, msg.clock.sec * 1_000_000_000 + msg.clock.nanosec)
+             for topic, _, t_ns, msg in read_messages(lockstep_run / 'bag') if topic == T.CLOCK_TOPIC]
+    assert len(ticks) > 500
+    assert all(t_ns == tick for t_ns, tick in ticks)
+
+
 def test_two_graph_runs_give_identical_bags(lockstep_run, tmp_path):
     out = tmp_path / 'again'
     r = run_experiment(RUNNER, '--duration', '0.6', '--out', str(out), '--storage', 'sqlite3')

@@ -9,7 +9,9 @@ as parameters: ``bag_recorder --ros-args -p topics:="['/master/state']" -p bag_n
   topic once it has a publisher, with ``raw=True`` (the CDR bytes go to the bag untouched), KEEP_ALL
   history and the reliability/durability the publishers offer. Each topic's type, type hash (from the
   publisher's endpoint info) and offered QoS profiles go into the bag.
-* Timestamps are the node's clock at receipt: sim time with ``use_sim_time``.
+* Timestamps are the node's clock at receipt: sim time with ``use_sim_time``. When ``/clock`` is among the
+  recorded topics, the recorded ticks set that clock (each tick timestamped with its own time), and rclpy's
+  own ``/clock`` subscription (its TimeSource's) is dropped: the same ticks, delivered once instead of twice.
 * The bag is flushed every ``flush_period`` s (steady clock): a SIGKILL loses at most that much. SIGINT or
   SIGTERM first takes what is still queued for the recorder, then closes the bag.
 * Ready line: once every topic of ``wait_for_topics`` is subscribed and matched to a publisher (at once
@@ -23,6 +25,7 @@ as parameters: ``bag_recorder --ros-args -p topics:="['/master/state']" -p bag_n
 from __future__ import annotations
 
 import argparse
+import struct
 import sys
 import time
 from dataclasses import dataclass
@@ -34,6 +37,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import QoSSubscriptionEventType, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import qos_policy_name_from_kind
+from rclpy.time import Time
 
 from hadamard_contact_ros.bag.cli_args import overrides
 from hadamard_contact_ros.bag.errors import BagError
@@ -45,6 +49,16 @@ from hadamard_contact_ros.params.spec import param
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.runtime import StartupError, main_of
 from hadamard_contact_ros.ros.sweep import sweep
+
+
+CLOCK_TOPIC = '/clock'
+CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
+
+
+def clock_ns(data: bytes) -> int:
+    """The time of a serialized ``rosgraph_msgs/Clock`` (CDR, either byte order) in nanoseconds."""
+    sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 @dataclass(frozen=True)
@@ -151,6 +165,8 @@ class BagRecorder(Node):
         self._skipped: set[str] = set()
         self._clock = self.get_clock()
         self._sim_time = self._clock.ros_time_is_active
+        self._tick_ns: int | None = None
+        """Sim time from the recorded /clock, once it is recorded (None: the node's clock)."""
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(p.discovery_period, self._discover, clock=steady)
         self.create_timer(p.flush_period, self._flush, clock=steady)
@@ -185,7 +201,9 @@ class BagRecorder(Node):
         conn = self.bag.add_connection(name, msgtype, [qos_to_dict(q) for q in offers], type_hash,
                                        msgdef=ensure_definition(msgtype))
         events = SubscriptionEventCallbacks(message_lost=lambda ev: None)
-        sub = self.create_subscription(cls, name, lambda data, c=conn: self._on_message(c, data),
+        is_clock = (name, msgtype) == (CLOCK_TOPIC, CLOCK_TYPE)
+        on_data = self._on_clock if is_clock else self._on_message
+        sub = self.create_subscription(cls, name, lambda data, c=conn: on_data(c, data),
                                        request_qos(offers), raw=True, event_callbacks=events)
         # The event statuses (message lost, and rclpy's default incompatible QoS/type handlers) are polled
         # in the flush timer instead of being left to the executor: under a flood the EventsExecutor
@@ -196,6 +214,18 @@ class BagRecorder(Node):
             self._lost_handlers.append((name, handler))
         self._subs[name] = sub
         self.get_logger().info(f'subscribed to {name} ({msgtype})')
+        if is_clock:
+            self._tick_ns = self._clock.now().nanoseconds
+            self._drop_time_source_subscription()
+
+    def _drop_time_source_subscription(self) -> None:
+        """With /clock recorded, the recorded ticks drive the clock: rclpy's TimeSource subscription to the
+        same topic would deliver every tick a second time."""
+        source = getattr(self, '_time_source', None)
+        sub = getattr(source, '_clock_sub', None)
+        if self._tick_ns is not None and sub is not None:
+            self.destroy_subscription(sub)
+            source._clock_sub = None  # rclpy subscribes again if use_sim_time is switched off and on
 
     def _poll_lost(self) -> None:
         """Take each subscription's event statuses: count lost messages, warn about incompatibilities."""
@@ -241,9 +271,24 @@ class BagRecorder(Node):
             self.get_logger().info(f'waiting for {", ".join(missing)}')
 
     # -- data --------------------------------------------------------------------------------------------
+    def _on_clock(self, conn: Connection, data: bytes) -> None:
+        """A recorded /clock tick: with sim time it sets the node's clock and is stamped with its own time."""
+        if self._sim_time:
+            try:
+                t = clock_ns(data)
+            except (struct.error, IndexError):
+                t = None  # not a Clock after all: keep the time we have, record the bytes anyway
+            if t is not None and t >= 0:
+                self._tick_ns = t
+                self._clock.set_ros_time_override(Time(nanoseconds=t, clock_type=self._clock.clock_type))
+        self._on_message(conn, data)
+
     def _on_message(self, conn: Connection, data: bytes) -> None:
         # The ROS clock is the system clock unless sim time is active; time_ns() is 40x cheaper than now().
-        t = self._clock.now().nanoseconds if self._sim_time else time.time_ns()
+        if not self._sim_time:
+            t = time.time_ns()
+        else:
+            t = self._tick_ns if self._tick_ns is not None else self._clock.now().nanoseconds
         try:
             self.bag.write(conn, t, data)
         except (BagError, OSError) as e:
@@ -259,6 +304,8 @@ class BagRecorder(Node):
 
     def _flush(self) -> None:
         self._sim_time = self._clock.ros_time_is_active  # use_sim_time may be switched at run time
+        if self._sim_time:
+            self._drop_time_source_subscription()
         if self.bag.closed:
             return
         self._poll_lost()
