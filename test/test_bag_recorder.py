@@ -50,7 +50,7 @@ def test_every_published_message_is_in_the_bag(tmp_path: Path, case: str, domain
         assert ready == f'recording 2 topics to {tmp_path / "run"}'
         out, err = pub.communicate(timeout=60)
         assert pub.returncode == 0, err
-        assert out.startswith('published 8000')
+        assert 'published 8000' in out.splitlines()[-1]  # Fast DDS may log to stdout before it
     finally:
         code = rec.stop()
     assert code == 0, rec.err[-10:]
