@@ -18,6 +18,7 @@ import sys
 import time
 
 from bench.common import PY, REPO, percentile, ros_env, sigterm_raises, stop
+from hadamard_contact_ros.ros.middleware import use_profiles
 
 
 def _spin(node, executor_kind: str, until) -> None:
@@ -40,6 +41,7 @@ def echo(executor_kind: str, raw: bool = False) -> None:
     from sensor_msgs.msg import JointState
 
     from hadamard_contact_ros.ros import qos
+    use_profiles()  # the nodes' middleware settings (hadamard_contact_ros.ros.middleware)
     rclpy.init()
     node = rclpy.create_node('pingpong_echo')
     pub = node.create_publisher(JointState, '/pong', qos.LOOP)
@@ -55,6 +57,7 @@ def ping(executor_kind: str, duration: float, warmup: int = 500, raw: bool = Fal
 
     from hadamard_contact_ros.ros import qos
     from hadamard_contact_ros.ros.stamps import set_stamp
+    use_profiles()  # the nodes' middleware settings (hadamard_contact_ros.ros.middleware)
     rclpy.init()
     node = rclpy.create_node('pingpong_ping')
     pub = node.create_publisher(JointState, '/ping', qos.LOOP)

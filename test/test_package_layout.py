@@ -56,7 +56,17 @@ def test_colcon_build_installs_executables_to_lib(tmp_path):
     assert (share / 'hadamard_contact_ros' / 'config' / 'bilateral.yaml').exists()
     # An installed executable runs from the install space (as `ros2 run` would start it).
     site = next((prefix / 'lib').glob('python3*/site-packages'))
+    assert (site / 'hadamard_contact_ros' / 'ros' / 'fastdds_profiles.xml').exists()  # the nodes' Fast DDS profile
     env = dict(os.environ, PYTHONPATH=f'{site}{os.pathsep}{os.environ.get("PYTHONPATH", "")}')
     r = subprocess.run([sys.executable, str(lib / 'master_plant'), '--help'], capture_output=True, text=True,
                        env=env, timeout=60)
     assert r.returncode == 0 and 'master_plant' in r.stdout, r.stderr
+
+
+def test_nodes_start_fast_dds_with_the_package_profile_unless_one_is_named():
+    from hadamard_contact_ros.ros.middleware import PROFILES, PROFILES_VAR, use_profiles
+    ET.parse(PROFILES)  # well-formed, and where the package (and colcon's install) puts it
+    env: dict[str, str] = {}
+    assert use_profiles(env) == str(PROFILES) == env[PROFILES_VAR]
+    theirs = {PROFILES_VAR: '/somewhere/mine.xml'}
+    assert use_profiles(theirs) == '/somewhere/mine.xml'

@@ -1,6 +1,8 @@
 """One process main for one node or several (``--all-in-one``): init, executor, spin, clean exit.
 
 * ``--ros-args`` go to rclpy (parameters, ``--params-file``, remapping, ``use_sim_time``).
+* Fast DDS starts with the package's profiles (:mod:`.middleware`) unless ``FASTRTPS_DEFAULT_PROFILES_FILE``
+  names another file.
 * The executor defaults to :class:`rclpy.experimental.EventsExecutor` driven by ``spin_once(timeout_sec)``
   (in this rclpy build it dispatches only that way, never from ``spin()``); ``--executor single`` picks
   :class:`SingleThreadedExecutor`. The environment variable ``HCR_EXECUTOR`` sets the default.
@@ -35,6 +37,7 @@ from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from hadamard_contact_ros.params.errors import ParameterError
+from hadamard_contact_ros.ros.middleware import use_profiles
 
 NodeFactory = Callable[..., Node]
 
@@ -151,6 +154,7 @@ def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, pro
     argv = list(sys.argv if argv is None else argv)
     prog = prog or os.path.basename(argv[0] if argv else 'node')
     opts = parse_own_args(argv, prog, extra)
+    use_profiles()
     latch = None
     if drain_on_signal:
         from rclpy.signals import SignalHandlerOptions

@@ -1,0 +1,23 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!--
+  Fast DDS defaults of every node process of hadamard_contact_ros (hadamard_contact_ros/ros/middleware.py
+  names this file in FASTRTPS_DEFAULT_PROFILES_FILE before rclpy.init, unless that variable is set already).
+  rmw_fastrtps still applies each topic's ROS QoS on top; only what is written here differs from the
+  Fast DDS defaults.
+
+  nackSupressionDuration (default 0): a reliable writer arms a per-reader timer at every sample it sends
+  and, with 0, the event thread runs it at once, i.e. one event-thread wake-up per sample and reader (14 per
+  step in the bilateral controller, measured). The timer only turns "just sent" samples into ones a NACK may
+  ask for again; at 100 ms it fires at most 10 times a second per reader. Repairs are not delayed in
+  practice: a reader asks for missing samples when it gets a heartbeat, every 3 s.
+-->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <data_writer profile_name="hadamard_contact_ros_writer" is_default_profile="true">
+    <times>
+      <nackSupressionDuration>
+        <sec>0</sec>
+        <nanosec>100000000</nanosec>
+      </nackSupressionDuration>
+    </times>
+  </data_writer>
+</profiles>
