@@ -175,3 +175,13 @@ def test_clock_time_from_cdr_in_both_byte_orders() -> None:
     assert clock_ns(data) == 12_345_000_000
     big = b'\x00\x00\x00\x00' + (12).to_bytes(4, 'big') + (345_000_000).to_bytes(4, 'big')
     assert clock_ns(big) == 12_345_000_000
+
+
+def test_recorder_loads_neither_numpy_nor_the_bag_reader() -> None:
+    """Its memory: numpy and rosbags' rosbag2 reader were 13 MB of the recorder's ~90 MB resident."""
+    code = ('import sys, hadamard_contact_ros.bag.recorder_node; '
+            'print(sorted(m for m in ("numpy", "hadamard_contact_ros.bag.reader", "rosbags.rosbag2") '
+            'if m in sys.modules))')
+    r = subprocess.run([PY, '-c', code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == '[]'

@@ -13,13 +13,37 @@
 * Nodes (need rclpy): ``recorder_node`` (``bag_recorder``) and ``player_node`` (``bag_player``).
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from hadamard_contact_ros.bag.enums import Compression, CompressionMode, Storage
 from hadamard_contact_ros.bag.errors import (BagCorruptError, BagError, BagExistsError, BagNotFoundError,
                                              BagWriteError, NotABagError, UnknownStorageError, UnknownTypeError)
-from hadamard_contact_ros.bag.metadata import make_qos
-from hadamard_contact_ros.bag.reader import BagInfo, BagReader, TopicInfo, bag_info, open_bag, read_messages
-from hadamard_contact_ros.bag.typestore import deserialize, message_definition, serialize, type_hash
-from hadamard_contact_ros.bag.writer import BagWriter, Connection
+
+if TYPE_CHECKING:
+    from hadamard_contact_ros.bag.metadata import make_qos
+    from hadamard_contact_ros.bag.reader import BagInfo, BagReader, TopicInfo, bag_info, open_bag, read_messages
+    from hadamard_contact_ros.bag.typestore import deserialize, message_definition, serialize, type_hash
+    from hadamard_contact_ros.bag.writer import BagWriter, Connection
+
+# Imported on first use: a process that needs one part (the recorder: the writer) does not load the
+# others (the reader brings numpy and rosbags' whole rosbag2 package: 13 MB of the recorder's memory).
+_LAZY = {'make_qos': 'metadata', 'BagInfo': 'reader', 'BagReader': 'reader', 'TopicInfo': 'reader',
+         'bag_info': 'reader', 'open_bag': 'reader', 'read_messages': 'reader', 'deserialize': 'typestore',
+         'message_definition': 'typestore', 'serialize': 'typestore', 'type_hash': 'typestore',
+         'BagWriter': 'writer', 'Connection': 'writer'}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+    value = getattr(importlib.import_module(f'{__name__}.{module}'), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = ['BagCorruptError', 'BagError', 'BagExistsError', 'BagInfo', 'BagNotFoundError', 'BagReader',
            'BagWriteError', 'BagWriter', 'Compression', 'CompressionMode', 'Connection', 'NotABagError',

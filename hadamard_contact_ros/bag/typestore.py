@@ -17,7 +17,6 @@ from collections.abc import Mapping
 from functools import lru_cache
 from typing import Any
 
-import numpy as np
 from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 from rosbags.typesys.base import Nodetype
 from rosbags.typesys.store import Typestore
@@ -90,9 +89,15 @@ def _build(msgtype: str, value: Any) -> Any:
     return cls(**kwargs)
 
 
-_DTYPES = {'bool': np.bool_, 'int8': np.int8, 'uint8': np.uint8, 'byte': np.uint8, 'char': np.uint8,
-           'int16': np.int16, 'uint16': np.uint16, 'int32': np.int32, 'uint32': np.uint32,
-           'int64': np.int64, 'uint64': np.uint64, 'float32': np.float32, 'float64': np.float64}
+_NUMERIC = ('bool', 'int8', 'uint8', 'byte', 'char', 'int16', 'uint16', 'int32', 'uint32', 'int64', 'uint64',
+            'float32', 'float64')
+"""Base types whose arrays are numpy arrays in rosbags messages (numpy is imported only when one is built,
+so that the recorder, which never builds messages, does without it)."""
+
+
+def _dtype(base: str) -> Any:
+    import numpy as np
+    return {'bool': np.bool_, 'byte': np.uint8, 'char': np.uint8}.get(base) or getattr(np, base)
 
 
 def _default(fdef: Any) -> Any:
@@ -105,7 +110,10 @@ def _default(fdef: Any) -> Any:
         if inner[0] == Nodetype.NAME:
             return [_build(inner[1], {}) for _ in range(n)]
         base = inner[1][0]
-        return np.zeros(n, dtype=_DTYPES[base]) if base in _DTYPES else [''] * n
+        if base in _NUMERIC:
+            import numpy as np
+            return np.zeros(n, dtype=_dtype(base))
+        return [''] * n
     name = spec[0]
     if name == 'string' or name == 'wstring':
         return ''
@@ -124,8 +132,9 @@ def _build_field(fdef: Any, value: Any) -> Any:
         if inner[0] == Nodetype.NAME:
             return [_build(inner[1], v) for v in value]
         base = inner[1][0]
-        if base in _DTYPES:
-            return np.asarray(value, dtype=_DTYPES[base])
+        if base in _NUMERIC:
+            import numpy as np
+            return np.asarray(value, dtype=_dtype(base))
         return list(value)
     return value
 
