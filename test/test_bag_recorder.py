@@ -32,6 +32,8 @@ CASES = {
     'mcap-zstd-split-simtime': (['storage:=mcap', 'compression:=zstd', 'max_bag_size:=150000',
                                       'use_sim_time:=true'], ['--clock']),
     'sqlite3-zstd-split': (['storage:=sqlite3', 'compression:=zstd', 'max_bag_duration:=0.4'], []),
+    # taking every 10 ms (as the experiments do, at 5 ms) instead of at each arrival
+    'mcap-take-period-split': (['take_period:=0.01', 'max_bag_size:=150000'], []),
 }
 
 
@@ -50,7 +52,7 @@ def test_every_published_message_is_in_the_bag(tmp_path: Path, case: str, domain
         assert ready == f'recording 2 topics to {tmp_path / "run"}'
         out, err = pub.communicate(timeout=60)
         assert pub.returncode == 0, err
-        assert out.startswith('published 8000')
+        assert 'published 8000' in out.splitlines()[-1]  # Fast DDS may log to stdout before it
     finally:
         code = rec.stop()
     assert code == 0, rec.err[-10:]
@@ -164,3 +166,22 @@ def test_sigint_mid_run_closes_a_complete_bag(tmp_path: Path, domain: int) -> No
     assert final.startswith(f'recorded {len(got)} messages on 1 topics')
     meta = yaml.safe_load((tmp_path / 'stopped' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['message_count'] == len(got)  # closed: metadata.yaml matches the data
+
+
+def test_clock_time_from_cdr_in_both_byte_orders() -> None:
+    from hadamard_contact_ros.bag import serialize
+    from hadamard_contact_ros.bag.recorder_node import clock_ns
+    data = serialize({'clock': {'sec': 12, 'nanosec': 345_000_000}}, 'rosgraph_msgs/msg/Clock')
+    assert clock_ns(data) == 12_345_000_000
+    big = b'\x00\x00\x00\x00' + (12).to_bytes(4, 'big') + (345_000_000).to_bytes(4, 'big')
+    assert clock_ns(big) == 12_345_000_000
+
+
+def test_recorder_loads_neither_numpy_nor_the_bag_reader() -> None:
+    """Its memory: numpy and rosbags' rosbag2 reader were 13 MB of the recorder's ~90 MB resident."""
+    code = ('import sys, hadamard_contact_ros.bag.recorder_node; '
+            'print(sorted(m for m in ("numpy", "hadamard_contact_ros.bag.reader", "rosbags.rosbag2") '
+            'if m in sys.modules))')
+    r = subprocess.run([PY, '-c', code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == '[]'
