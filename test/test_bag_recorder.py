@@ -32,8 +32,6 @@ CASES = {
     'mcap-zstd-split-simtime': (['storage:=mcap', 'compression:=zstd', 'max_bag_size:=150000',
                                       'use_sim_time:=true'], ['--clock']),
     'sqlite3-zstd-split': (['storage:=sqlite3', 'compression:=zstd', 'max_bag_duration:=0.4'], []),
-    # taking every 10 ms (as the experiments do, at 5 ms) instead of at each arrival
-    'mcap-take-period-split': (['take_period:=0.01', 'max_bag_size:=150000'], []),
 }
 
 

@@ -12,9 +12,6 @@ as parameters: ``bag_recorder --ros-args -p topics:="['/master/state']" -p bag_n
 * Timestamps are the node's clock at receipt: sim time with ``use_sim_time``. When ``/clock`` is among the
   recorded topics, the recorded ticks set that clock (each tick timestamped with its own time), and rclpy's
   own ``/clock`` subscription (its TimeSource's) is dropped: the same ticks, delivered once instead of twice.
-* ``take_period > 0``: the subscriptions are kept out of the executor and a timer takes everything queued
-  every ``take_period`` s (``/clock`` first): no wake-up of the node per message, bag time is the clock at
-  the take. The experiments record this way (5 ms); by default every message is taken as it arrives.
 * The bag is flushed every ``flush_period`` s (steady clock): a SIGKILL loses at most that much. SIGINT or
   SIGTERM first takes what is still queued for the recorder, then closes the bag.
 * Ready line: once every topic of ``wait_for_topics`` is subscribed and matched to a publisher (at once
@@ -90,9 +87,6 @@ class RecorderParams:
                                 low=0.01, high=60.0)
     discovery_period: float = param(0.1, 'poll the graph for new topics this often', unit='s', low=0.01,
                                     high=60.0)
-    take_period: float = param(0.0, 'take the queued messages this often instead of at each arrival (0: at '
-                               'each arrival); bag time is then the clock when they are taken', unit='s',
-                               low=0.0, high=1.0, read_only=True)
 
 
 def add_cli(parser: argparse.ArgumentParser) -> None:
@@ -176,10 +170,7 @@ class BagRecorder(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(p.discovery_period, self._discover, clock=steady)
         self.create_timer(p.flush_period, self._flush, clock=steady)
-        self._detached: list[Any] = []
-        """With ``take_period``: the subscriptions, kept out of the executor (no wake-up per message), /clock
-        first so that a batch is stamped with the newest tick."""
-        self.create_timer(p.take_period or 0.05, self._sweep, clock=steady)
+        self.create_timer(0.05, self._sweep, clock=steady)
         self._discover()
 
     # -- discovery ---------------------------------------------------------------------------------------
@@ -222,9 +213,6 @@ class BagRecorder(Node):
             self.remove_waitable(handler)
             self._lost_handlers.append((name, handler))
         self._subs[name] = sub
-        if self.p.take_period > 0:
-            self._subscriptions.remove(sub)  # rclpy's list: the executor never sets a per-message callback
-            self._detached.insert(0 if is_clock else len(self._detached), sub)
         self.get_logger().info(f'subscribed to {name} ({msgtype})')
         if is_clock:
             self._tick_ns = self._clock.now().nanoseconds
@@ -312,10 +300,7 @@ class BagRecorder(Node):
     def _sweep(self) -> None:
         """Take what the executor was not told about (see :mod:`hadamard_contact_ros.ros.sweep`)."""
         if not self.bag.closed:
-            if self._detached:
-                sweep(self, subscriptions=self._detached)
-            else:
-                self.swept += sweep(self)
+            self.swept += sweep(self)
 
     def _flush(self) -> None:
         self._sim_time = self._clock.ros_time_is_active  # use_sim_time may be switched at run time
@@ -346,8 +331,6 @@ class BagRecorder(Node):
         self._poll_lost()
         for _, handler in self._lost_handlers:  # destroy_node() expects to find them among the waitables
             self.add_waitable(handler)
-        self._subscriptions.extend(self._detached)  # and the subscriptions among its own
-        self._detached.clear()
         self._lost_handlers.clear()
         if self.lost:
             self.bag.custom_data['messages_lost'] = str(self.lost)

@@ -34,19 +34,13 @@ from hadamard_contact_ros.params.errors import ParameterError
 RECORDER = 'bag_recorder'
 
 
-TAKE_PERIOD = 0.005
-"""The recorder takes what arrived every 5 ms rather than waking at each of the ~12 messages of a step;
-bag time (simulated, from the recorded /clock) is then that of the newest tick at the take."""
-
-
 def recorder_spec(bag: Path, storage: str, topics: Sequence[str], wait_for: Sequence[str]) -> NodeSpec:
     """The recorder of ``topics``; ready once it is matched to the publishers of ``wait_for`` (the
     answering nodes' outputs: the plants' states follow when the plants start, and transient-local QoS
     covers their first samples)."""
     return NodeSpec(RECORDER, 'bag_recorder', params={
         'use_sim_time': True, 'output_dir': str(bag.parent), 'bag_name': bag.name, 'storage': storage,
-        'topics': list(topics), 'ready_timeout': 60.0, 'wait_for_topics': list(wait_for),
-        'take_period': TAKE_PERIOD})
+        'topics': list(topics), 'ready_timeout': 60.0, 'wait_for_topics': list(wait_for)})
 
 
 @dataclass

@@ -10,17 +10,13 @@ there, and an event that comes later for a message already taken finds nothing a
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-from typing import Any
-
 from rclpy.node import Node
 
 
-def sweep(node: Node, limit: int = 100_000, subscriptions: Iterable[Any] | None = None) -> int:
-    """Take and dispatch every message queued on ``node``'s subscriptions (or on ``subscriptions``, in
-    that order); returns how many."""
+def sweep(node: Node, limit: int = 100_000) -> int:
+    """Take and dispatch every message queued on ``node``'s subscriptions; returns how many."""
     taken = 0
-    for sub in list(node.subscriptions if subscriptions is None else subscriptions):
+    for sub in list(node.subscriptions):
         handle = getattr(sub, 'handle', None)
         if handle is None:
             continue
