@@ -146,7 +146,9 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     the controller's next step and re-published on /foot/parameters, and the bag equals simulate with the
     change at that step."""
     out = tmp_path / 'params'
-    p = start_experiment(RUNNER, '--icem', 'true', '--steps', '6', '--real-time-factor', '1.0', '--no-figures',
+    # 8 landings (6.2 s) paced at real time: a fresh participant needs about 2-3 s to discover the nodes'
+    # parameter services, so the change lands near step 3000 and the walk goes on well past it.
+    p = start_experiment(RUNNER, '--icem', 'true', '--steps', '8', '--real-time-factor', '1.0', '--no-figures',
                          '--out', str(out))
     with joined_run(p, out, after_step=300, plants=FOOT_PLANTS) as (client, _):
         kp, step_length, period = client.set_parameters('icem_controller', {
@@ -168,7 +170,7 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     cfg = load_config(out / 'params.yaml')
     changed = dataclasses.replace(cfg.controller, kp=3000.0, kv=110.0, heave_force_limit=500.0)
     offline = simulate(cfg, controller_changes={k: changed})
-    assert 300 < k < len(offline.t) - 1
+    assert 300 < k < len(offline.t) - 300, (k, len(offline.t))  # else the service calls took most of the walk
     graph = assert_bag_equals(out / 'bag', offline, tmp_path / 'offline')
     command = graph[f'{T.COMMAND}.effort']
     assert np.abs(command[k:, [0, 3]]).max() <= 500.0 + 1e-9

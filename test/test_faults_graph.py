@@ -85,7 +85,9 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     """While the graph runs: bad values are refused with the reason, good ones (gains, force limit, the
     controller variant) are taken at the next step; the bag equals simulate with the change at that step."""
     out = tmp_path / 'params'
-    p = start_experiment(RUNNER, '--duration', '3.0', '--real-time-factor', '1.0', '--out', str(out))
+    # 6 s paced at real time: a fresh participant needs about 2-3 s to discover the nodes' parameter
+    # services, so the change lands near step 2000-3000, and the run must go on well past it.
+    p = start_experiment(RUNNER, '--duration', '6.0', '--real-time-factor', '1.0', '--out', str(out))
     with joined_run(p, out, after_step=100) as (client, _):
         bad = client.set_parameters('master_plant', {'position_min': 5.0})[0]  # above position_max
         assert not bad.successful and 'position_max' in bad.reason, bad.reason
@@ -111,7 +113,7 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     changed = with_values(cfg, 'bilateral_controller', kp=400.0, force_limit=5.0,
                           controller='position_symmetric_dob')
     run = run_from_bag(out / 'bag')
-    assert 100 < k < run.steps
+    assert 100 < k < run.steps - 200, (k, run.steps)  # else the service calls took most of the run
     assert_equals_simulate(run, simulate(cfg, {k: changed.controller}))
     # Visible in the recording: from step k the commands stay within the new 5 N limit, before they did not
     # have to, and the run differs from the unchanged one from step k+1 on.
