@@ -67,14 +67,20 @@ def wait_started(out: Path, proc, timeout: float = 90.0, plants: tuple[str, ...]
 
 
 @contextmanager
-def joined_run(proc, out: Path, after_step: int, plants: tuple[str, ...] = BILATERAL_PLANTS
-               ) -> Iterator[tuple['DomainClient', dict[str, int]]]:
+def joined_run(proc, out: Path, after_step: int, plants: tuple[str, ...] = BILATERAL_PLANTS,
+               services: tuple[str, ...] = ()) -> Iterator[tuple['DomainClient', dict[str, int]]]:
     """Once the run's ``plants`` started and its ``/clock`` passed ``after_step``: a :class:`DomainClient`
-    in the run's domain, and the node pids. On the way out, always: the client closed, the runner stopped."""
+    in the run's domain, and the node pids. On the way out, always: the client closed, the runner stopped.
+
+    The client joins as soon as the run has its domain and connects to the parameter services of
+    ``services`` (nodes) on the way: a new client needs a second or so until its service answers, and done
+    while the run goes that ate a 3 s paced run (a change meant for step ~100 landed after step 3000)."""
     client = None
     try:
-        pids = wait_started(out, proc, plants=plants)
         client = DomainClient(domain_of(out, proc), 'fault_injector')
+        pids = wait_started(out, proc, plants=plants)
+        for node in services:
+            client.connect(node)
         wait_for(lambda: client.spin(0.05) or client.step > after_step, 60, f'the run to pass step {after_step}',
                  proc)
         yield client, pids
@@ -147,6 +153,7 @@ class DomainClient:
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self.step = -1
+        self._clients: dict[str, Any] = {}
         self.node.create_subscription(Clock, '/clock', self._on_clock, qos.CLOCK)
 
     def _on_clock(self, msg: Clock) -> None:
@@ -157,19 +164,23 @@ class DomainClient:
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=min(0.01, max(0.0, end - time.monotonic())))
 
+    def connect(self, node: str, timeout: float = 30.0):
+        """The client of ``/<node>/set_parameters``, made once and kept, once its service is there."""
+        cli = self._clients.get(node)
+        if cli is None:
+            cli = self._clients[node] = self.node.create_client(SetParameters, f'/{node}/set_parameters')
+        wait_for(lambda: cli.wait_for_service(timeout_sec=0.1), timeout, f'the {node} parameter service')
+        return cli
+
     def set_parameters(self, node: str, values: dict[str, Any], timeout: float = 30.0):
         """Call ``/<node>/set_parameters`` (rcl_interfaces/srv/SetParameters); the per-parameter results."""
-        cli = self.node.create_client(SetParameters, f'/{node}/set_parameters')
-        try:
-            wait_for(lambda: cli.wait_for_service(timeout_sec=0.1), timeout, f'the {node} parameter service')
-            req = SetParameters.Request()
-            req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
-            fut = cli.call_async(req)
-            self.executor.spin_until_future_complete(fut, timeout_sec=timeout)
-            assert fut.done(), f'no answer from /{node}/set_parameters'
-            return fut.result().results
-        finally:
-            self.node.destroy_client(cli)
+        cli = self.connect(node, timeout)
+        req = SetParameters.Request()
+        req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
+        fut = cli.call_async(req)
+        self.executor.spin_until_future_complete(fut, timeout_sec=timeout)
+        assert fut.done(), f'no answer from /{node}/set_parameters'
+        return fut.result().results
 
     def close(self) -> None:
         self.executor.shutdown(timeout_sec=1.0)

@@ -146,11 +146,10 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     the controller's next step and re-published on /foot/parameters, and the bag equals simulate with the
     change at that step."""
     out = tmp_path / 'params'
-    # 8 landings (6.2 s) paced at real time: a fresh participant needs about 2-3 s to discover the nodes'
-    # parameter services, so the change lands near step 3000 and the walk goes on well past it.
-    p = start_experiment(RUNNER, '--icem', 'true', '--steps', '8', '--real-time-factor', '1.0', '--no-figures',
+    p = start_experiment(RUNNER, '--icem', 'true', '--steps', '6', '--real-time-factor', '1.0', '--no-figures',
                          '--out', str(out))
-    with joined_run(p, out, after_step=300, plants=FOOT_PLANTS) as (client, _):
+    with joined_run(p, out, after_step=300, plants=FOOT_PLANTS,
+                    services=('icem_controller', 'paddle_foot_plant')) as (client, _):
         kp, step_length, period = client.set_parameters('icem_controller', {
             'controller.kp': -5.0, 'walking.step_length': 0.3, 'controller.control_period': 0.002})
         assert not kp.successful and 'controller.kp' in kp.reason, kp.reason

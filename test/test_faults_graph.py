@@ -85,10 +85,9 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     """While the graph runs: bad values are refused with the reason, good ones (gains, force limit, the
     controller variant) are taken at the next step; the bag equals simulate with the change at that step."""
     out = tmp_path / 'params'
-    # 6 s paced at real time: a fresh participant needs about 2-3 s to discover the nodes' parameter
-    # services, so the change lands near step 2000-3000, and the run must go on well past it.
-    p = start_experiment(RUNNER, '--duration', '6.0', '--real-time-factor', '1.0', '--out', str(out))
-    with joined_run(p, out, after_step=100) as (client, _):
+    p = start_experiment(RUNNER, '--duration', '3.0', '--real-time-factor', '1.0', '--out', str(out))
+    with joined_run(p, out, after_step=100, services=('bilateral_controller', 'master_plant')) as (client, _):
+        t_set = time.monotonic()
         bad = client.set_parameters('master_plant', {'position_min': 5.0})[0]  # above position_max
         assert not bad.successful and 'position_max' in bad.reason, bad.reason
         # One request, one result per parameter (rcl_interfaces/srv/SetParameters is not atomic).
@@ -101,6 +100,7 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
         good = client.set_parameters('bilateral_controller', {'kp': 400.0, 'force_limit': 5.0,
                                                               'controller': 'position_symmetric_dob'})
         assert all(r.successful for r in good), [r.reason for r in good]
+        t_set = time.monotonic() - t_set
         stdout, stderr = p.communicate(timeout=120)
     assert p.returncode == 0, stdout + stderr
     log = read_text(out / 'logs' / 'bilateral_controller.log')
@@ -113,7 +113,9 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     changed = with_values(cfg, 'bilateral_controller', kp=400.0, force_limit=5.0,
                           controller='position_symmetric_dob')
     run = run_from_bag(out / 'bag')
-    assert 100 < k < run.steps - 200, (k, run.steps)  # else the service calls took most of the run
+    # While the devices still move (the push and the contact are over by about 2.5 s; after that, with
+    # everything at rest, no change of gains shows).
+    assert 100 < k < 2000, f'the change landed at step {k}; the service calls took {t_set:.2f} s'
     assert_equals_simulate(run, simulate(cfg, {k: changed.controller}))
     # Visible in the recording: from step k the commands stay within the new 5 N limit, before they did not
     # have to, and the run differs from the unchanged one from step k+1 on.
@@ -122,6 +124,7 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     assert np.array_equal(run.x_m[:k + 1], plain.x_m[:k + 1]) or np.allclose(run.x_m[:k + 1], plain.x_m[:k + 1],
                                                                              atol=1e-12)
     assert np.max(np.abs(run.cmd_m[k:] - plain.cmd_m[k:])) > 1e-3
+    print(f'\nrun-time parameters: 5 refused, 3 taken at step {k} (the calls took {t_set:.2f} s)')
 
 
 # --- a rogue publisher ---------------------------------------------------------------------------------
