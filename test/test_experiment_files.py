@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import threading
 
-from hadamard_contact_ros.experiment.files import write_atomic
+from hadamard_contact_ros.files import write_atomic
 
 
 def test_a_concurrent_reader_sees_only_whole_versions(tmp_path):

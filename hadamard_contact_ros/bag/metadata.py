@@ -13,13 +13,13 @@ while updating it, never leaves a half-written metadata.yaml.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypedDict
 
 import yaml
 
+from hadamard_contact_ros import files
 from hadamard_contact_ros.bag.errors import BagWriteError
 
 VERSION = 9
@@ -180,11 +180,9 @@ def dump_inner(meta: BagMetadata) -> str:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Replace ``path`` with ``text`` so that a reader sees the old or the new file, never a part."""
-    tmp = path.with_name(path.name + '.tmp')
+    """Replace ``path`` with ``text`` so that a reader sees the old or the new file, never a part
+    (:func:`hadamard_contact_ros.files.write_atomic`), failing with :class:`BagWriteError`."""
     try:
-        with open(tmp, 'w', encoding='utf8') as f:
-            f.write(text)
-        os.replace(tmp, path)
+        files.write_atomic(path, text)
     except OSError as e:
         raise BagWriteError(f'cannot write {path}: {e.strerror}; check free space and permissions') from None

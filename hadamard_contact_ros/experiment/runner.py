@@ -26,7 +26,7 @@ from typing import Any
 
 from hadamard_contact_ros.experiment.domain import DomainLease
 from hadamard_contact_ros.experiment.errors import ExperimentError
-from hadamard_contact_ros.experiment.files import write_atomic
+from hadamard_contact_ros.files import write_atomic
 from hadamard_contact_ros.experiment.graph import NodeSpec
 from hadamard_contact_ros.experiment.supervisor import Supervisor
 from hadamard_contact_ros.params.errors import ParameterError

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hadamard_contact_ros.experiment.errors import ExperimentError
-from hadamard_contact_ros.experiment.files import write_atomic
+from hadamard_contact_ros.files import write_atomic
 
 
 @dataclass

@@ -1,4 +1,5 @@
-"""Files that other processes read while a run goes (``logs/pids.json``, ``logs/domain_id``)."""
+"""Files that other processes read while they are rewritten: a bag's ``metadata.yaml`` (re-written at every
+flush), a run's ``logs/pids.json`` and ``logs/domain_id``."""
 
 from __future__ import annotations
 
@@ -11,8 +12,8 @@ def write_atomic(path: Path, text: str) -> None:
     part: write a sibling temporary file, then :func:`os.replace` it over ``path`` (atomic on POSIX).
 
     A plain ``write_text`` truncates first, so a test polling ``pids.json`` read ``''`` once, and a
-    ``domain_id`` of ``12`` could be read as ``1``.
+    ``domain_id`` of ``12`` could be read as ``1``. Raises :class:`OSError` (callers say what to fix).
     """
     tmp = path.with_name(f'.{path.name}.{os.getpid()}.tmp')
-    tmp.write_text(text)
+    tmp.write_text(text, encoding='utf8')
     os.replace(tmp, path)
