@@ -10,3 +10,21 @@ def test_parameter_tables_are_current():
     render = runpy.run_path(str(REPO / 'scripts' / 'param_tables.py'))['render']
     assert (REPO / 'docs' / 'parameters.md').read_text() == render(), \
         'docs/parameters.md is stale: run .venv/bin/python scripts/param_tables.py > docs/parameters.md'
+
+
+def _bilateral_table() -> str:
+    from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, load_config
+    from hadamard_contact_ros.bilateral.metrics import bilateral_metrics
+    from hadamard_contact_ros.bilateral.simulate import simulate
+    render = runpy.run_path(str(REPO / 'scripts' / 'bilateral_table.py'))['render']
+    metrics = {c: bilateral_metrics(simulate(load_config(DEFAULT_CONFIG, {'bilateral_controller': {'controller': c}})))
+               for c in ('modal', 'position_symmetric')}
+    return render(metrics)
+
+
+def test_bilateral_results_table_is_current():
+    """The README's results table is what scripts/bilateral_table.py prints for the default experiment (the
+    offline run, which the graph equals to 1e-9)."""
+    table = _bilateral_table()
+    assert table in (REPO / 'README.md').read_text(), \
+        'README.md: the bilateral table is stale; paste the output of scripts/bilateral_table.py:\n' + table
