@@ -23,8 +23,9 @@ def _bilateral_table() -> str:
 
 
 def test_bilateral_results_table_is_current():
-    """The README's results table is what scripts/bilateral_table.py prints for the default experiment (the
+    """The results table of README.md and docs/bilateral.md is what scripts/bilateral_table.py prints for the default experiment (the
     offline run, which the graph equals to 1e-9)."""
     table = _bilateral_table()
-    assert table in (REPO / 'README.md').read_text(), \
-        'README.md: the bilateral table is stale; paste the output of scripts/bilateral_table.py:\n' + table
+    for doc in ('README.md', 'docs/bilateral.md'):
+        assert table in (REPO / doc).read_text(), \
+            f'{doc}: the bilateral table is stale; paste the output of scripts/bilateral_table.py:\n' + table
