@@ -4,7 +4,8 @@
 
 ``DIR/<terrain>/{baseline,icem}/metrics.json`` as written by
 ``experiments/paddle_foot.sh --icem both --terrain <terrain> --out DIR/<terrain>``. With ``DIR2`` (e.g. the
-``--offline`` runs of the same commands) it also says whether every summary value is the same in both.
+``--offline`` runs of the same commands) it also says whether every summary value is the same in both. It prints the full table
+(docs/paddle_foot.md), then the compact one (README.md); ``test/test_docs.py`` checks that both are current.
 """
 
 from __future__ import annotations
@@ -43,8 +44,8 @@ def summaries(root: Path) -> dict[tuple[str, str], dict]:
     return out
 
 
-def render(root: Path) -> str:
-    s = summaries(root)
+def render(s: dict[tuple[str, str], dict]) -> str:
+    """The full table (docs/paddle_foot.md): one row per terrain and controller."""
     head = '| terrain | controller | ' + ' | '.join(c[1] for c in COLUMNS) + ' |'
     rows = [head, '|' + '---|' * (len(COLUMNS) + 2)]
     for (t, name), v in s.items():
@@ -53,9 +54,26 @@ def render(root: Path) -> str:
     return '\n'.join(rows)
 
 
+COMPACT = [('peak_force_bw', 'peak F/BW'), ('liftoffs', 'corner lift-offs'), ('cop_excursion', 'CoP excursion (1 = edge)'),
+           ('tipped', 'tipped landings'), ('alignment_error', 'alignment error at +50 ms [mrad]')]
+
+
+def render_compact(s: dict[tuple[str, str], dict]) -> str:
+    """The README's table: one row per terrain, each cell ``baseline / ICEM``."""
+    cols = {c[0]: c for c in COLUMNS}
+    rows = ['| terrain (baseline / ICEM) | ' + ' | '.join(title for _, title in COMPACT) + ' |',
+            '|---|' + '---|' * len(COMPACT)]
+    for t in dict.fromkeys(t for t, _ in s):
+        if (t, 'baseline') in s and (t, 'icem') in s:
+            rows.append(f'| {t} | ' + ' | '.join(f'{_cell(s[t, "baseline"], cols[k])} / {_cell(s[t, "icem"], cols[k])}'
+                                                  for k, _ in COMPACT) + ' |')
+    return '\n'.join(rows)
+
 if __name__ == '__main__':
     a = Path(sys.argv[1])
-    print(render(a))
+    print(render(summaries(a)))
+    print()
+    print(render_compact(summaries(a)))
     if len(sys.argv) > 2:
         b = summaries(Path(sys.argv[2]))
         same = {k: v == b.get(k) for k, v in summaries(a).items()}

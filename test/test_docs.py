@@ -29,3 +29,23 @@ def test_bilateral_results_table_is_current():
     for doc in ('README.md', 'docs/bilateral.md'):
         assert table in (REPO / doc).read_text(), \
             f'{doc}: the bilateral table is stale; paste the output of scripts/bilateral_table.py:\n' + table
+
+
+def test_paddle_foot_results_tables_are_current():
+    """The paddle-foot tables of docs/paddle_foot.md (full) and README.md (compact) are what
+    scripts/paddle_foot_table.py prints for the six terrains, ICEM against the baseline (offline runs of the
+    default walk, which the graph equals sample for sample)."""
+    from hadamard_contact_ros.foot.config import config_of, load_sections, parse_overrides
+    from hadamard_contact_ros.foot.metrics import run_metrics
+    from hadamard_contact_ros.foot.params import TERRAINS
+    from hadamard_contact_ros.foot.simulate import simulate
+    table = runpy.run_path(str(REPO / 'scripts' / 'paddle_foot_table.py'))
+    summaries = {}
+    for terrain in TERRAINS:
+        for name, icem in (('baseline', 'false'), ('icem', 'true')):
+            sections = load_sections(None, parse_overrides([f'controller.icem={icem}', f'terrain.terrain={terrain}']))
+            summaries[terrain, name] = run_metrics(simulate(config_of(sections)))['summary']
+    for doc, text in (('docs/paddle_foot.md', table['render'](summaries)),
+                      ('README.md', table['render_compact'](summaries))):
+        assert text in (REPO / doc).read_text(), \
+            f'{doc}: the paddle-foot table is stale; paste the output of scripts/paddle_foot_table.py:\n{text}'
