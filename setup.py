@@ -20,7 +20,7 @@ EXECUTABLES = {
     'paddle_foot_graph': 'hadamard_contact_ros.nodes.all_in_one:main_paddle_foot',
     'simulate': 'hadamard_contact_ros.cli.simulate:main',
     'analyze': 'hadamard_contact_ros.cli.analyze:main',
-    'paddle_foot_simulate': 'hadamard_contact_ros.foot.cli:main',
+    'paddle_foot_simulate': 'hadamard_contact_ros.cli.simulate:main_paddle_foot',
     'bag_recorder': 'hadamard_contact_ros.bag.recorder_node:main',
     'bag_player': 'hadamard_contact_ros.bag.player_node:main',
 }

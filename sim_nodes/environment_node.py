@@ -12,6 +12,7 @@ from sensor_msgs.msg import JointState
 from hadamard_contact_ros.bilateral import topics
 from hadamard_contact_ros.bilateral.params import WallParams
 from hadamard_contact_ros.bilateral.wall import wall_force
+from hadamard_contact_ros.lockstep.grid import period_ns
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.messages import WrenchWriter, read_joint_state
 from hadamard_contact_ros.ros.params import DeclaredParams
@@ -26,7 +27,7 @@ class EnvironmentNode(ResponderNode):
         self.params = DeclaredParams(self, WallParams)
         ts = self.params.value.ts
         self.pub = self.create_publisher(WrenchStamped, topics.SLAVE_FORCE, qos.LOOP)
-        self.writer = WrenchWriter(topics.SLAVE_FRAME, int(round(ts * 1e9)))
+        self.writer = WrenchWriter(topics.SLAVE_FRAME, period_ns(ts))
         inputs = {'slave': Input(topics.SLAVE_STATE, JointState,
                                  lambda m: read_joint_state(m, (topics.SLAVE_JOINT,), 'pv'))}
         self.start_responding(ts, inputs, self._compute_force, self._publish, stateful=False)

@@ -12,6 +12,7 @@ from sensor_msgs.msg import JointState
 from hadamard_contact_ros.bilateral import topics
 from hadamard_contact_ros.bilateral.operator import hand_force
 from hadamard_contact_ros.bilateral.params import OperatorParams
+from hadamard_contact_ros.lockstep.grid import period_ns
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.messages import WrenchWriter, read_joint_state
 from hadamard_contact_ros.ros.params import DeclaredParams
@@ -26,7 +27,7 @@ class OperatorNode(ResponderNode):
         self.params = DeclaredParams(self, OperatorParams)
         ts = self.params.value.ts
         self.pub = self.create_publisher(WrenchStamped, topics.MASTER_FORCE, qos.LOOP)
-        self.writer = WrenchWriter(topics.MASTER_FRAME, int(round(ts * 1e9)))
+        self.writer = WrenchWriter(topics.MASTER_FRAME, period_ns(ts))
         self.ts = ts
         inputs = {'master': Input(topics.MASTER_STATE, JointState,
                                   lambda m: read_joint_state(m, (topics.MASTER_JOINT,), 'pv'))}

@@ -38,10 +38,6 @@ def normalize_msgtype(msgtype: str) -> str:
     return msgtype
 
 
-def has_type(msgtype: str) -> bool:
-    return normalize_msgtype(msgtype) in typestore().fielddefs
-
-
 def _require(msgtype: str) -> str:
     name = normalize_msgtype(msgtype)
     if name not in typestore().fielddefs:

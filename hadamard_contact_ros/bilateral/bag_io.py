@@ -21,6 +21,7 @@ from hadamard_contact_ros.bag.typestore import serialize
 from hadamard_contact_ros.bag.writer import BagWriter
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.simulate import BilateralRun
+from hadamard_contact_ros.lockstep.grid import period_ns
 
 LOOP_QOS = make_qos(depth=1000, durability='transient_local')
 CLOCK_QOS = make_qos(depth=100)
@@ -44,7 +45,7 @@ def _wrench(ns: int, frame_id: str, fx: float) -> dict[str, Any]:
 
 def run_messages(run: BilateralRun) -> Iterator[tuple[int, str, dict[str, Any]]]:
     """``(t_ns, topic, message dict)`` per step, in the graph's causal order."""
-    ts_ns = int(round(run.ts * 1e9))
+    ts_ns = period_ns(run.ts)
     n = run.steps
     for k in range(n + 1):
         ns = k * ts_ns
@@ -165,7 +166,7 @@ def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: b
         if len(stamps) < 2:
             raise BagError(f'{path}: fewer than two master states; nothing to analyse')
         ts = (stamps[1] - stamps[0]) / 1e9
-    ts_ns = int(round(ts * 1e9))
+    ts_ns = period_ns(ts)
 
     def series(topic: str, count: int) -> np.ndarray:
         data = per_topic[topic]

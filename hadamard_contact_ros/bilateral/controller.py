@@ -94,8 +94,8 @@ def step(p: ControllerParams, s: ControllerState, x_m, v_m, x_s, v_s, sensed_mas
     z_ed, ext_d = observer_update(s.z_ext_diff, prev_diff, v_vd, p.reaction_observer_cutoff, jn, ts,
                                   p.modal_nominal_damping)
     if p.force_sensing == 'sensor' and sensed_master is not None and sensed_slave is not None:
-        fs, fd = forces_to_modes2(sensed_master, sensed_slave)
-        reaction_sum = -fs
+        sensed_sum, _ = forces_to_modes2(sensed_master, sensed_slave)
+        reaction_sum = -sensed_sum
     else:
         reaction_sum = ext_s
 

@@ -171,7 +171,7 @@ class _StackedModel:
     """Per-scenario transition coefficients with :meth:`LinearActuatorModel.step` (the same arithmetic)."""
 
     def __init__(self, models: list) -> None:
-        self._c = tuple(np.array(c) for c in zip(*(m._c for m in models)))
+        self._c = tuple(np.array(c) for c in zip(*(m.coefficients for m in models)))
         if all(len(set(c)) == 1 for c in self._c):
             self._c = tuple(float(c[0]) for c in self._c)
 

@@ -34,8 +34,3 @@ def where(cond, a, b):
     if isinstance(cond, np.ndarray):
         return np.where(cond, a, b)
     return a if cond else b
-
-
-def is_finite(*xs) -> bool:
-    """True if every value (float or array) is finite."""
-    return all(bool(np.all(np.isfinite(x))) for x in xs)

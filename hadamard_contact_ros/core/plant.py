@@ -69,6 +69,11 @@ class LinearActuatorModel:
         object.__setattr__(self, '_c', tuple(float(c) for c in
                                              (phi[0, 0], phi[0, 1], phi[1, 0], phi[1, 1], gamma[0], gamma[1])))
 
+    @property
+    def coefficients(self) -> tuple[float, float, float, float, float, float]:
+        """``(Phi_00, Phi_01, Phi_10, Phi_11, Gamma_0, Gamma_1)`` of one period."""
+        return self._c
+
     def step(self, x, v, u):
         """State after one period with ``u`` held; floats or arrays."""
         p00, p01, p10, p11, g0, g1 = self._c

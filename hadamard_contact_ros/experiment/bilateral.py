@@ -24,9 +24,12 @@ from typing import Any
 import yaml
 
 from hadamard_contact_ros.bilateral import topics as T
+from hadamard_contact_ros.bilateral.bag_io import run_from_bag
 from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, NODES, load_config, parse_overrides
-from hadamard_contact_ros.cli.simulate import controllers_arg, default_out
+from hadamard_contact_ros.bilateral.offline import run_offline
+from hadamard_contact_ros.bilateral.report import report_comparison, report_run
 from hadamard_contact_ros.experiment import runner
+from hadamard_contact_ros.experiment.cli_args import add_common_args, controllers_arg, default_out
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.experiment.graph import NodeSpec
 from hadamard_contact_ros.params.yaml_file import load_params_file
@@ -99,18 +102,13 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog='bilateral.sh', description=__doc__.split('\n\n')[0])
     ap.add_argument('--controller', type=controllers_arg, default=['modal'],
                     help='controller(s), comma separated: modal, position_symmetric, position_symmetric_dob')
-    ap.add_argument('--out', type=Path, default=None, help='output folder (default: a new one under runs/)')
     ap.add_argument('--duration', type=float, default=None, help='simulated seconds (default: params file)')
-    ap.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
-    ap.add_argument('--offline', action='store_true', help='run `simulate` instead of the node graph')
-    ap.add_argument('--all-in-one', action='store_true', help='all nodes in one process, one executor')
-    ap.add_argument('--executor', choices=('events', 'single'), default='events')
     ap.add_argument('--timing', choices=('lockstep', 'free_running'), default=None)
-    ap.add_argument('--real-time-factor', type=float, default=None,
-                    help='pace to the wall clock (lockstep) or the timer speed-up (free running)')
-    ap.add_argument('--config', type=Path, default=DEFAULT_CONFIG)
-    ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE')
-    ap.add_argument('--timeout', type=float, default=600.0, help='wall seconds allowed per run')
+    add_common_args(ap, config=DEFAULT_CONFIG, set_metavar='NODE.PARAM=VALUE',
+                    set_help='any parameter, e.g. environment.stiffness=8000',
+                    offline_help='run `simulate` instead of the node graph',
+                    all_in_one_help='all nodes in one process, one executor',
+                    real_time_help='pace to the wall clock (lockstep) or the timer speed-up (free running)')
     a = ap.parse_args(argv)
     runner.cli_main('bilateral', lambda: _run(a))
 
@@ -129,10 +127,7 @@ def _run(a: argparse.Namespace) -> int | None:
     out = a.out or default_out('-'.join(a.controller) + ('-offline' if a.offline else ''))
     load_config(a.config, parse_overrides(sets))  # fail fast on a bad value, before any process starts
     if a.offline:
-        from hadamard_contact_ros.cli.simulate import run_bilateral
-        return run_bilateral(a.config, a.controller, sets, out, a.storage, True)
-    from hadamard_contact_ros.bilateral.bag_io import run_from_bag
-    from hadamard_contact_ros.bilateral.report import report_comparison, report_run
+        return run_offline(a.config, a.controller, sets, out, a.storage, True, prog='bilateral')
     runs, metrics = {}, {}
     for name in a.controller:
         where = out if len(a.controller) == 1 else out / name

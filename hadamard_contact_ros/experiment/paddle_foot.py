@@ -29,60 +29,22 @@ from typing import Any
 
 import yaml
 
-from hadamard_contact_ros.cli.simulate import default_out
 from hadamard_contact_ros.experiment import runner
+from hadamard_contact_ros.experiment.cli_args import add_common_args, default_out
+from hadamard_contact_ros.experiment.cli_args import foot_run_sets as run_sets
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.experiment.graph import NodeSpec
 from hadamard_contact_ros.foot import topics as T
-from hadamard_contact_ros.foot.config import (CONTROLLER, DEFAULT_CONFIG, PLANT, GROUP_TYPES, config_of,
+from hadamard_contact_ros.foot.analysis import label_of, report_comparison, report_result, summary_line
+from hadamard_contact_ros.foot.bag_io import result_from_bag
+from hadamard_contact_ros.foot.config import (CONTROLLER, DEFAULT_CONFIG, PLANT, config_of, effective_sections,
                                               load_sections, params_document, parse_overrides)
+from hadamard_contact_ros.foot.offline import ICEM_CHOICES as MODES
+from hadamard_contact_ros.foot.offline import run_offline
 from hadamard_contact_ros.foot.params import TERRAINS
 from hadamard_contact_ros.foot.walking import WalkingPattern
-from hadamard_contact_ros.lockstep.params import LoopParams, ResponderParams
-from hadamard_contact_ros.params.spec import specs
 
 ALL_IN_ONE = 'paddle_foot_graph'
-MODES = {'true': (True,), 'false': (False,), 'both': (False, True)}
-
-
-def run_sets(a: argparse.Namespace, icem: bool) -> list[str]:
-    """The ``--set`` items of one run: the script's options, then the user's own ``--set``."""
-    sets = [f'controller.icem={"true" if icem else "false"}']
-    if a.terrain is not None:
-        sets.append(f'terrain.terrain={a.terrain}')
-    if a.steps is not None:
-        sets.append(f'walking.steps={a.steps}')
-    if a.seed is not None:
-        sets.append(f'terrain.seed={a.seed}')
-    if a.real_time_factor is not None:
-        sets.append(f'{PLANT}.real_time_factor={a.real_time_factor!r}')
-    return sets + list(a.set)
-
-
-def _typed(name: str, value: Any) -> Any:
-    """A value as its parameter declares it (a YAML ``3000`` for a float parameter becomes ``3000.0``, which
-    rclpy needs; the offline code accepts both)."""
-    group, dot, field = name.partition('.')
-    cls = GROUP_TYPES.get(group) if dot else None
-    pool = specs(cls) if cls is not None else specs(LoopParams) + specs(ResponderParams)
-    key = field if cls is not None else name
-    for s in pool:
-        if s.name == key:
-            return s.check(value)
-    return value
-
-
-def effective_sections(config: Path, sets: list[str]) -> dict[str, dict[str, Any]]:
-    """The run's params file (flat names per section): ``config`` with the overrides and the graph's own
-    settings merged in, every value typed as declared. Checked like the nodes check it."""
-    sections = load_sections(config, parse_overrides(sets))
-    config_of(sections)  # a bad value fails here, before any process starts
-    sections.setdefault(PLANT, {})
-    sections.setdefault(CONTROLLER, {})
-    sections[PLANT]['use_sim_time'] = False
-    sections[PLANT].setdefault('min_subscribers', 2)  # the controller and the recorder
-    sections[CONTROLLER]['use_sim_time'] = False  # it never reads the ROS clock (see bilateral.effective_params)
-    return {sec: {k: _typed(k, v) for k, v in vals.items()} for sec, vals in sections.items()}
 
 
 def graph_of(params_file: Path, bag: Path, storage: str, all_in_one: bool, executor: str) -> runner.Graph:
@@ -116,16 +78,6 @@ def run_graph(config: Path, sets: list[str], out: Path, storage: str, all_in_one
             'all_in_one': all_in_one, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
 
 
-def summary_line(name: str, s: dict[str, Any]) -> str:
-    def num(key: str, fmt: str, scale: float = 1.0) -> str:
-        v = s.get(key)
-        return 'n/a' if v is None or v != v else format(scale * v, fmt)
-    return (f"{name:8s} {s['terrain']:18s} peak {num('peak_force_bw', '.2f')} BW  impact "
-            f"{num('impact_force_bw', '.2f')} BW  corner {num('max_corner_force', '.0f')} N  lift-offs "
-            f"{s['liftoffs']}  CoP {num('cop_excursion', '.2f')}  tipped {s['tipped']}  align "
-            f"{num('alignment_error', '.1f', 1e3)} mrad  diverged {s['diverged']}")
-
-
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog='paddle_foot.sh', description=__doc__.split('\n\n')[0])
     ap.add_argument('--icem', choices=tuple(MODES), default='true',
@@ -134,16 +86,11 @@ def parser() -> argparse.ArgumentParser:
                     '(default: the params file\'s, height_error)')
     ap.add_argument('--steps', type=int, default=None, help='landings (default: the params file\'s, 4)')
     ap.add_argument('--seed', type=int, default=None, help='seed of the random terrain (default: 0)')
-    ap.add_argument('--out', type=Path, default=None, help='output folder (default: a new one under runs/)')
-    ap.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
-    ap.add_argument('--offline', action='store_true', help='run `simulate --system paddle_foot` instead')
-    ap.add_argument('--all-in-one', action='store_true', help='both nodes in one process, one executor')
-    ap.add_argument('--executor', choices=('events', 'single'), default='events')
-    ap.add_argument('--real-time-factor', type=float, default=None, help='pace the plant to the wall clock')
-    ap.add_argument('--config', type=Path, default=DEFAULT_CONFIG)
-    ap.add_argument('--set', action='append', default=[], metavar='[NODE.]GROUP.NAME=VALUE',
-                    help='any parameter, e.g. controller.kp=3000 or paddle_foot_plant.stall_timeout=60.0')
-    ap.add_argument('--timeout', type=float, default=600.0, help='wall seconds allowed per run')
+    add_common_args(ap, config=DEFAULT_CONFIG, set_metavar='[NODE.]GROUP.NAME=VALUE',
+                    set_help='any parameter, e.g. controller.kp=3000 or paddle_foot_plant.stall_timeout=60.0',
+                    offline_help='run `simulate --system paddle_foot` instead',
+                    all_in_one_help='both nodes in one process, one executor',
+                    real_time_help='pace the plant to the wall clock')
     ap.add_argument('--no-figures', action='store_true', help='only the bag and metrics.json')
     return ap
 
@@ -160,11 +107,8 @@ def _run(a: argparse.Namespace) -> int:
     tag = f'paddle_foot-{a.terrain or "default"}-{a.icem}'
     out = a.out or default_out(tag + ('-offline' if a.offline else ''))
     if a.offline:
-        from hadamard_contact_ros.cli.simulate import run_paddle_foot
-        return run_paddle_foot(a.config, {icem: run_sets(a, icem) for icem in modes}, out, a.storage, True,
-                               not a.no_figures)
-    from hadamard_contact_ros.foot.analysis import label_of, report_comparison, report_result
-    from hadamard_contact_ros.foot.bag_io import result_from_bag
+        return run_offline(a.config, {icem: run_sets(a, icem) for icem in modes}, out, a.storage, True,
+                           not a.no_figures, prog='paddle_foot')
     results, metrics = {}, {}
     for icem in modes:
         sets = run_sets(a, icem)

@@ -58,6 +58,17 @@ def report_comparison(results: Mapping[str, FootResult], metrics: Mapping[str, M
     return written
 
 
+def summary_line(name: str, s: Mapping[str, Any]) -> str:
+    """One line of a run's summary metrics (``n/a`` where a metric is undefined, e.g. no landing)."""
+    def num(key: str, fmt: str, scale: float = 1.0) -> str:
+        v = s.get(key)
+        return 'n/a' if v is None or v != v else format(scale * v, fmt)
+    return (f"{name:8s} {s['terrain']:18s} peak {num('peak_force_bw', '.2f')} BW  impact "
+            f"{num('impact_force_bw', '.2f')} BW  corner {num('max_corner_force', '.0f')} N  lift-offs "
+            f"{s['liftoffs']}  CoP {num('cop_excursion', '.2f')}  tipped {s['tipped']}  align "
+            f"{num('alignment_error', '.1f', 1e3)} mrad  diverged {s['diverged']}")
+
+
 def analyze_foot_bag(bag: Path, out: Path, label: str, compare: list[Path]) -> dict[str, Any]:
     """Read a paddle-foot bag by header stamps, rebuild the run, write its metrics and figures (and, with
     ``compare``, each other bag's under ``out/compare/<name>`` plus the comparison there). Returns the

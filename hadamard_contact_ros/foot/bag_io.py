@@ -28,6 +28,7 @@ from hadamard_contact_ros.foot.config import (ANALYSIS, CONTROLLER, NODE_GROUPS,
                                               flat_parameters, load_sections)
 from hadamard_contact_ros.foot.params import FootSimConfig
 from hadamard_contact_ros.foot.simulate import FootResult, result_from_measurements
+from hadamard_contact_ros.lockstep.grid import period_ns
 from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.ros import cdr
 from hadamard_contact_ros.ros.messages import Rejected, read_joint_state
@@ -65,7 +66,7 @@ def applied_effort(r: FootResult) -> np.ndarray:
 
 def result_messages(r: FootResult) -> Iterator[tuple[int, str, dict[str, Any]]]:
     """``(t_ns, topic, message dict)`` per step, in the graph's causal order."""
-    ts_ns = int(round(r.config.plant.control_period * 1e9))
+    ts_ns = period_ns(r.config.plant.control_period)
     for node, values in node_parameters(r.config).items():
         yield 0, T.PARAMETERS, {'data': T.parameters_text(node, values)}
     applied = applied_effort(r)
@@ -184,7 +185,7 @@ def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | N
             elif seen != vals:
                 raise BagError(f'{path}: {m.topic} has two different messages stamped {ns} ns: two runs in one bag?')
     cfg = config or config_from_bag(path, parameters)
-    ts_ns = int(round(cfg.plant.control_period * 1e9))
+    ts_ns = period_ns(cfg.plant.control_period)
 
     def contiguous(topic: str) -> int:
         k = 0

@@ -146,6 +146,32 @@ def params_document(sections: dict[str, dict[str, Any]]) -> dict[str, Any]:
     return {name: {'ros__parameters': nested(vals)} for name, vals in sections.items()}
 
 
+def _typed(name: str, value: Any) -> Any:
+    """A value as its parameter declares it (a YAML ``3000`` for a float parameter becomes ``3000.0``, which
+    rclpy needs; the offline code accepts both)."""
+    group, dot, field = name.partition('.')
+    cls = GROUP_TYPES.get(group) if dot else None
+    pool = specs(cls) if cls is not None else specs(LoopParams) + specs(ResponderParams)
+    key = field if cls is not None else name
+    for s in pool:
+        if s.name == key:
+            return s.check(value)
+    return value
+
+
+def effective_sections(config: Path, sets: list[str]) -> dict[str, dict[str, Any]]:
+    """The run's params file (flat names per section): ``config`` with the overrides and the graph's own
+    settings merged in, every value typed as declared. Checked like the nodes check it."""
+    sections = load_sections(config, parse_overrides(sets))
+    config_of(sections)  # a bad value fails here, before any process starts
+    sections.setdefault(PLANT, {})
+    sections.setdefault(CONTROLLER, {})
+    sections[PLANT]['use_sim_time'] = False
+    sections[PLANT].setdefault('min_subscribers', 2)  # the controller and the recorder
+    sections[CONTROLLER]['use_sim_time'] = False  # it never reads the ROS clock (answers carry their step)
+    return {sec: {k: _typed(k, v) for k, v in vals.items()} for sec, vals in sections.items()}
+
+
 def flat_parameters(cfg: FootSimConfig) -> dict[str, Any]:
     """Every parameter of a configuration, ``group.name -> value`` (for metrics.json)."""
     out: dict[str, Any] = {}

@@ -24,6 +24,7 @@ from hadamard_contact_ros.bilateral import controller as ctl
 from hadamard_contact_ros.bilateral import topics
 from hadamard_contact_ros.bilateral.channel import link_of
 from hadamard_contact_ros.bilateral.params import ControllerParams
+from hadamard_contact_ros.lockstep.grid import period_ns
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.messages import JointStateWriter, read_force_x, read_joint_state
 from hadamard_contact_ros.ros.params import DeclaredParams
@@ -44,7 +45,7 @@ class BilateralControllerNode(ResponderNode):
         super().__init__(node_name)
         self.params = DeclaredParams(self, ControllerParams)
         p = self.params.value
-        ts_ns = int(round(p.ts * 1e9))
+        ts_ns = period_ns(p.ts)
         self.state = ctl.ControllerState()
         self.link = link_of(p)
         self.saturated_steps = 0

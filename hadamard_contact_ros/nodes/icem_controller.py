@@ -33,6 +33,7 @@ from hadamard_contact_ros.foot.controller import ControllerState, IcemController
 from hadamard_contact_ros.foot.dynamics import FootMeasurement
 from hadamard_contact_ros.foot.params import FootPlantParams, FootSimConfig, IcemControllerParams, WalkingParams
 from hadamard_contact_ros.foot.walking import WalkingPattern
+from hadamard_contact_ros.lockstep.grid import period_ns
 from hadamard_contact_ros.params.spec import to_mapping
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.messages import JointStateWriter, read_joint_state
@@ -71,7 +72,7 @@ class IcemControllerNode(ResponderNode):
         self.ctrl = IcemController(p, self.walking)
         self.cstates: list[ControllerState] | None = None
         self.saturated_steps = 0
-        ts_ns = int(round(self.ts * 1e9))
+        ts_ns = period_ns(self.ts)
         pub = lambda topic: self.create_publisher(JointState, topic, qos.LOOP)  # noqa: E731
         self.pub_cmd, self.pub_modes, self.pub_state = pub(T.COMMAND), pub(T.MODES), pub(T.CONTROLLER_STATE)
         self.pub_sat = pub(T.SATURATION)

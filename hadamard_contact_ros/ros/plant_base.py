@@ -37,6 +37,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from hadamard_contact_ros.lockstep.barrier import Offer, StepBarrier
+from hadamard_contact_ros.lockstep.grid import period_ns
 from hadamard_contact_ros.lockstep.params import LoopParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.diagnostics import Diagnostics, summary
@@ -122,7 +123,7 @@ class SteppedPlantNode(Node):
 
     def set_time_grid(self, ts: float, steps: int) -> None:
         """Subclasses call this once their model parameters are declared (before spinning)."""
-        self.ts, self.ts_ns, self.steps = ts, int(round(ts * 1e9)), steps
+        self.ts, self.ts_ns, self.steps = ts, period_ns(ts), steps
         self._clock_writer = ClockWriter(self.ts_ns)
         self._free_window = max(1, int(round(1.0 / ts)))
 

@@ -20,6 +20,7 @@ from typing import Any
 from rclpy.node import Node
 
 from hadamard_contact_ros.lockstep.barrier import Offer, Responder
+from hadamard_contact_ros.lockstep.grid import period_ns
 from hadamard_contact_ros.lockstep.params import ResponderParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.diagnostics import Diagnostics, summary
@@ -47,7 +48,7 @@ class ResponderNode(Node):
         ``last_step``: the first step not answered, where the node's own model knows it (a walk of
         ``walking.steps``); else ``duration / ts`` (``duration = 0``: no limit). With both, the earlier."""
         tp = self.timing.value
-        self.ts_ns = int(round(ts * 1e9))
+        self.ts_ns = period_ns(ts)
         self._inputs = inputs
         self._publish_answer = publish
         self._compute = compute

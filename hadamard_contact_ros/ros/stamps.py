@@ -5,16 +5,6 @@ from __future__ import annotations
 from builtin_interfaces.msg import Time
 
 
-def period_ns(ts: float) -> int:
-    """The control period in integer nanoseconds (the lockstep grid)."""
-    return int(round(ts * 1e9))
-
-
-def stamp_of_step(k: int, ts_ns: int) -> Time:
-    ns = k * ts_ns
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
 def set_stamp(stamp: Time, k: int, ts_ns: int) -> None:
     """Write ``t_k`` into an existing stamp (messages are reused in the hot loop)."""
     ns = k * ts_ns

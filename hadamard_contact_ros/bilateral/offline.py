@@ -1,0 +1,44 @@
+"""The bilateral experiment offline, in one process with the nodes' core code (``simulate``).
+
+One controller: ``DIR/bag`` (written as the graph records it), ``DIR/metrics.json``, ``DIR/figures/``.
+Several: the same per controller in ``DIR/<controller>/``, plus ``DIR/metrics.json`` with all of them and
+``DIR/figures/comparison.png``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+from hadamard_contact_ros.bilateral.bag_io import write_run_bag
+from hadamard_contact_ros.bilateral.config import load_config, parse_overrides
+from hadamard_contact_ros.bilateral.report import report_comparison, report_run
+from hadamard_contact_ros.bilateral.simulate import BilateralRun, simulate
+
+
+def run_offline(config: Path, controllers: list[str], sets: list[str], out: Path, storage: str,
+                bag: bool, prog: str = 'simulate') -> int:
+    """One offline run per controller of ``config`` with the ``--set`` items ``sets``; returns 0."""
+    overrides = parse_overrides(sets)
+    runs: dict[str, BilateralRun] = {}
+    metrics: dict[str, dict[str, Any]] = {}
+    for name in controllers:
+        ov = {k: dict(v) for k, v in overrides.items()}
+        ov.setdefault('bilateral_controller', {})['controller'] = name
+        cfg = load_config(config, ov)
+        t0 = time.perf_counter()
+        run = simulate(cfg)
+        wall = time.perf_counter() - t0
+        where = out if len(controllers) == 1 else out / name
+        if bag:
+            write_run_bag(run, where / 'bag', storage)
+        m = report_run(run, where, name, cfg.wall.position if cfg.wall.enabled else None,
+                       {'source': 'simulate', 'wall_time_s': wall})
+        runs[name], metrics[name] = run, m
+        print(f'{prog}: {name}: {cfg.steps} steps in {wall:.3f} s ({cfg.steps * cfg.master.ts / wall:.0f}x '
+              f'real time) -> {where}')
+    if len(controllers) > 1:
+        report_comparison(runs, metrics, out)
+    print(f'{prog}: wrote {out}')
+    return 0
