@@ -85,7 +85,7 @@ def load_config(path: str | Path | None = None, overrides: dict[str, dict[str, A
     check_node_names(sections, list(NODES), f'params file {path or DEFAULT_CONFIG}')
     for node, vals in (overrides or {}).items():
         sections.setdefault(node, {}).update(vals)
-    built = {}
+    built: dict[str, Any] = {}
     for node, cls in NODES.items():
         model, timing = _node_values(sections, node)
         built[node] = from_mapping(cls, model)

@@ -25,7 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from hadamard_contact_ros.bilateral.params import ControllerParams
-from hadamard_contact_ros.core.elementwise import clip
+from hadamard_contact_ros.core.elementwise import Elementwise, clip
 from hadamard_contact_ros.core.hadamard import forces_from_modes2, forces_to_modes2, to_modes2
 from hadamard_contact_ros.core.observer import observer_update
 
@@ -34,46 +34,48 @@ from hadamard_contact_ros.core.observer import observer_update
 class ControllerState:
     """Observer states and the modal force applied over the previous period."""
 
-    z_dis_sum: object = 0.0
-    z_dis_diff: object = 0.0
-    z_ext_sum: object = 0.0
-    z_ext_diff: object = 0.0
-    applied_sum: object = 0.0
-    applied_diff: object = 0.0
+    z_dis_sum: Elementwise = 0.0
+    z_dis_diff: Elementwise = 0.0
+    z_ext_sum: Elementwise = 0.0
+    z_ext_diff: Elementwise = 0.0
+    applied_sum: Elementwise = 0.0
+    applied_diff: Elementwise = 0.0
 
 
 @dataclass
 class ControllerOutput:
     """Device forces for this period and the modal signals behind them (``f``-convention where noted)."""
 
-    force_master: object
-    force_slave: object
-    x_sum: object
-    x_diff: object
-    v_sum: object
-    v_diff: object
-    force_sum: object
+    force_master: Elementwise
+    force_slave: Elementwise
+    x_sum: Elementwise
+    x_diff: Elementwise
+    v_sum: Elementwise
+    v_diff: Elementwise
+    force_sum: Elementwise
     """Applied modal force F_vs = F_m + F_s after saturation [N]."""
-    force_diff: object
-    disturbance_sum: object
+    force_diff: Elementwise
+    disturbance_sum: Elementwise
     """DOB estimate F_dis_hat in the sum mode [N]."""
-    disturbance_diff: object
-    external_sum: object
+    disturbance_diff: Elementwise
+    external_sum: Elementwise
     """Estimated modal external force applied by the outside, ``f_h + f_e`` (``-F_ext_hat``) [N]."""
-    external_diff: object
+    external_diff: Elementwise
     """Estimated ``f_h - f_e`` [N]."""
-    accel_ref_sum: object
-    accel_ref_diff: object
-    saturated: object
+    accel_ref_sum: Elementwise
+    accel_ref_diff: Elementwise
+    saturated: Elementwise
     """True where a device force hit ``force_limit``."""
-    reference_sum: object = 0.0
+    reference_sum: Elementwise = 0.0
     """Modal force the control law asked for in the sum mode, before saturation [N] (``force_sum`` where
     nothing saturates; published on ``/bilateral/saturation``)."""
-    reference_diff: object = 0.0
+    reference_diff: Elementwise = 0.0
 
 
-def step(p: ControllerParams, s: ControllerState, x_m, v_m, x_s, v_s, sensed_master=None, sensed_slave=None,
-         applied_master=None, applied_slave=None) -> tuple[ControllerState, ControllerOutput]:
+def step(p: ControllerParams, s: ControllerState, x_m: Elementwise, v_m: Elementwise, x_s: Elementwise,
+         v_s: Elementwise, sensed_master: Elementwise = None, sensed_slave: Elementwise = None,
+         applied_master: Elementwise = None, applied_slave: Elementwise = None
+         ) -> tuple[ControllerState, ControllerOutput]:
     """One control step. ``sensed_*`` are the external forces from the force topics (``f``-convention),
     used when ``p.force_sensing == 'sensor'``. ``applied_*``, when given, are the forces the plants report
     they applied over the previous period (their JointState effort): the observers then use those instead

@@ -5,7 +5,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 from hadamard_contact_ros.bilateral.params import PlantParams
-from hadamard_contact_ros.core.elementwise import clip, where
+from hadamard_contact_ros.core.elementwise import Elementwise, clip, where
 from hadamard_contact_ros.core.plant import LinearActuatorModel
 
 
@@ -19,7 +19,8 @@ def _model(mass: float, damping: float, ts: float, integrator: str, substeps: in
     return LinearActuatorModel(mass=mass, damping=damping, ts=ts, integrator=integrator, substeps=substeps)
 
 
-def device_step(model: LinearActuatorModel, p: PlantParams, x, v, command, external):
+def device_step(model: LinearActuatorModel, p: PlantParams, x: Elementwise, v: Elementwise, command: Elementwise,
+                external: Elementwise) -> tuple[Elementwise, Elementwise, Elementwise]:
     """Advance one period; returns ``(x, v, applied)``.
 
     ``applied`` is the command after saturation at ``force_limit``, held over the period together with the

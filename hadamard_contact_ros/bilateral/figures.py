@@ -8,9 +8,9 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from hadamard_contact_ros.bilateral.simulate import BilateralRun  # noqa: E402
+from hadamard_contact_ros.bilateral.simulate import BilateralRun
 
 TITLES = {
     'modal': 'Fig. 3: modal control (position in difference mode, force in sum mode)',

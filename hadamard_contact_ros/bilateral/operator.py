@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 from hadamard_contact_ros.bilateral.params import OperatorParams
+from hadamard_contact_ros.core.elementwise import Elementwise
 
 
 def _min_jerk(t: float, t0: float, duration: float) -> tuple[float, float]:
@@ -41,7 +42,7 @@ def target(p: OperatorParams, t: float) -> tuple[float, float]:
     return 0.0, 0.0
 
 
-def hand_force(p: OperatorParams, t: float, x_m, v_m):
+def hand_force(p: OperatorParams, t: float, x_m: Elementwise, v_m: Elementwise) -> Elementwise:
     """``f_h`` [N] on the master at time ``t`` given its position and velocity."""
     xd, vd = target(p, t)
     return p.stiffness * (xd - x_m) + p.damping * (vd - v_m)

@@ -8,6 +8,7 @@ several nodes and are set once in the file's ``/**`` section.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.spec import param
@@ -17,7 +18,7 @@ FORCE_SENSING = ('rfob', 'sensor')
 PROFILES = ('minimum_jerk', 'step', 'sine', 'hold')
 
 
-def _ts() -> float:
+def _ts() -> Any:
     return param(0.001, 'control period Ts; every loop message is stamped k*Ts', unit='s', low=1e-5, high=0.1,
                  read_only=True)
 

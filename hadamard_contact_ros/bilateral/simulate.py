@@ -11,16 +11,21 @@ graph.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from hadamard_contact_ros.bilateral import controller as ctl
 from hadamard_contact_ros.bilateral.channel import link_of
 from hadamard_contact_ros.bilateral.config import BilateralConfig
 from hadamard_contact_ros.bilateral.device import device_step, model_of
 from hadamard_contact_ros.bilateral.operator import hand_force
+from hadamard_contact_ros.bilateral.params import ControllerParams
 from hadamard_contact_ros.bilateral.wall import wall_force
+from hadamard_contact_ros.core.elementwise import Elementwise
 from hadamard_contact_ros.core.plant import LinearActuatorModel
 
 
@@ -69,7 +74,11 @@ RUN_FIELDS = ('x_sum', 'x_diff', 'v_sum', 'v_diff', 'f_sum', 'f_diff', 'dis_sum'
               'ext_diff', 'ref_sum', 'ref_diff')
 
 
-def _loop(n: int, ts: float, mm, ms, pm, ps, pc, po, pw, link=None, controller_changes=None):
+Step = tuple[tuple[Elementwise, ...], tuple[Elementwise, ...] | None]
+
+
+def _loop(n: int, ts: float, mm: Any, ms: Any, pm: Any, ps: Any, pc: Any, po: Any, pw: Any, link: Any = None,
+          controller_changes: dict[int, ControllerParams] | None = None) -> Iterator[Step]:
     """The experiment's steps, the same for floats (one scenario) and arrays (a batch).
 
     Yields ``(state_k, outputs_k)`` for ``k = 0..n-1``, then ``(state_n, None)``: ``state`` is
@@ -111,7 +120,7 @@ def _run_of(ts: float, n: int, state: np.ndarray, out: np.ndarray) -> BilateralR
                         cmd_m=out[:, 2], cmd_s=out[:, 3], **cols)
 
 
-def simulate(cfg: BilateralConfig, controller_changes: dict | None = None) -> BilateralRun:
+def simulate(cfg: BilateralConfig, controller_changes: dict[int, ControllerParams] | None = None) -> BilateralRun:
     """One scenario, on Python floats (fast for a single run).
 
     ``controller_changes`` maps a step to the :class:`ControllerParams` used from that step on: what a
@@ -148,11 +157,11 @@ differ per scenario."""
 class _Stacked:
     """A parameter set whose fields are floats where all scenarios agree and arrays where they differ."""
 
-    def __init__(self, values: dict) -> None:
+    def __init__(self, values: dict[str, Any]) -> None:
         self.__dict__.update(values)
 
 
-def _stack(part: str, objs: list) -> _Stacked:
+def _stack(part: str, objs: list[Any]) -> _Stacked:
     values = {}
     for f in fields(objs[0]):
         vals = [getattr(o, f.name) for o in objs]
@@ -170,8 +179,9 @@ def _stack(part: str, objs: list) -> _Stacked:
 class _StackedModel:
     """Per-scenario transition coefficients with :meth:`LinearActuatorModel.step` (the same arithmetic)."""
 
-    def __init__(self, models: list) -> None:
-        self._c = tuple(np.array(c) for c in zip(*(m.coefficients for m in models)))
+    def __init__(self, models: list[LinearActuatorModel]) -> None:
+        per_model = (m.coefficients for m in models)
+        self._c: tuple[Elementwise, ...] = tuple(np.array(c) for c in zip(*per_model, strict=True))
         if all(len(set(c)) == 1 for c in self._c):
             self._c = tuple(float(c[0]) for c in self._c)
 
@@ -184,8 +194,8 @@ class BatchRun:
     (``arrays['x_m'][i]`` is scenario ``i``; transposed views of the time-major arrays the loop fills)."""
 
     ts: float
-    configs: list
-    arrays: dict
+    configs: list[BilateralConfig]
+    arrays: dict[str, NDArray[np.float64]]
 
     def __len__(self) -> int:
         return len(self.configs)
@@ -203,7 +213,7 @@ STEP_FIELDS = ('f_h', 'f_e', 'cmd_m', 'cmd_s') + RUN_FIELDS
 """The order of :func:`_loop`'s state and output tuples, by :class:`BilateralRun` field name."""
 
 
-def simulate_batch(cfgs, record=None) -> BatchRun:
+def simulate_batch(cfgs: Iterable[BilateralConfig], record: Iterable[str] | None = None) -> BatchRun:
     """Many scenarios at once, vectorized: one numpy element per scenario, the same core functions.
 
     ``cfgs`` is a sequence of :class:`BilateralConfig` (e.g. made with
@@ -223,7 +233,7 @@ def simulate_batch(cfgs, record=None) -> BatchRun:
     unknown = sorted(set(names) - set(STATE_FIELDS) - set(STEP_FIELDS))
     if unknown:
         raise ValueError(f'record: unknown signal(s) {unknown}; choose from {STATE_FIELDS + STEP_FIELDS}')
-    parts = {part: _stack(part, [getattr(c, part) for c in cfgs]) for part in BATCH_SHARED}
+    parts: dict[str, Any] = {part: _stack(part, [getattr(c, part) for c in cfgs]) for part in BATCH_SHARED}
     n = cfgs[0].steps
     ts = cfgs[0].master.ts
     size = len(cfgs)
@@ -243,7 +253,7 @@ def simulate_batch(cfgs, record=None) -> BatchRun:
         if o is not None:
             out[k] = [o[j] for j in oi]
         k += 1
-    arrays = {'t': np.arange(n + 1) * ts}
+    arrays = {'t': np.arange(n + 1, dtype=np.float64) * ts}
     arrays.update({STATE_FIELDS[j]: state[:, c].T for c, j in enumerate(si)})  # views, no copy
     arrays.update({STEP_FIELDS[j]: out[:, c].T for c, j in enumerate(oi)})
     return BatchRun(ts=ts, configs=cfgs, arrays=arrays)

@@ -8,10 +8,10 @@ relaxes (the damper alone would pull there).
 from __future__ import annotations
 
 from hadamard_contact_ros.bilateral.params import WallParams
-from hadamard_contact_ros.core.elementwise import positive_part, where
+from hadamard_contact_ros.core.elementwise import Elementwise, positive_part, where
 
 
-def wall_force(p: WallParams, x_s, v_s):
+def wall_force(p: WallParams, x_s: Elementwise, v_s: Elementwise) -> Elementwise:
     """``f_e`` [N] on the slave along +x (<= 0)."""
     if not p.enabled:
         return 0.0 * x_s

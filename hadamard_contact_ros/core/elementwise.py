@@ -6,10 +6,15 @@ would dominate there) and on arrays in the batch simulation (one element per sce
 
 from __future__ import annotations
 
+from typing import Any, TypeAlias
+
 import numpy as np
 
+Elementwise: TypeAlias = Any
+"""A Python float or a numpy array (one element per scenario): the step functions accept and return either."""
 
-def clip(x, lo, hi):
+
+def clip(x: Elementwise, lo: Elementwise, hi: Elementwise) -> Elementwise:
     if x.__class__ is float and lo.__class__ is float and hi.__class__ is float:  # the nodes' hot path
         return lo if x < lo else hi if x > hi else x
     if isinstance(x, np.ndarray) or isinstance(lo, np.ndarray) or isinstance(hi, np.ndarray):
@@ -17,7 +22,7 @@ def clip(x, lo, hi):
     return lo if x < lo else hi if x > hi else x
 
 
-def positive_part(x):
+def positive_part(x: Elementwise) -> Elementwise:
     """``max(x, 0)``."""
     if x.__class__ is float:
         return x if x > 0.0 else 0.0
@@ -26,7 +31,7 @@ def positive_part(x):
     return x if x > 0.0 else 0.0
 
 
-def where(cond, a, b):
+def where(cond: Elementwise, a: Elementwise, b: Elementwise) -> Elementwise:
     if cond is True:
         return a
     if cond is False:

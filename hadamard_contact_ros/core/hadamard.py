@@ -17,6 +17,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hadamard_contact_ros.core.elementwise import Elementwise
+
 
 def is_power_of_two(n: int) -> bool:
     return n >= 1 and (n & (n - 1)) == 0
@@ -40,38 +42,43 @@ def sylvester(n: int) -> NDArray[np.float64]:
 
 def to_modes(x: ArrayLike) -> NDArray[np.float64]:
     """Coordinates to modes: ``x_v = (1/n) H_n x``. Works on the last axis (batched input allowed)."""
-    x = np.asarray(x, dtype=float)
-    n = x.shape[-1]
-    return x @ sylvester(n).T / n
+    a = np.asarray(x, dtype=np.float64)
+    n = a.shape[-1]
+    out: NDArray[np.float64] = a @ sylvester(n).T / n
+    return out
 
 
 def from_modes(x_v: ArrayLike) -> NDArray[np.float64]:
     """Modes to coordinates: ``x = H_n x_v`` (inverse of :func:`to_modes`)."""
-    x_v = np.asarray(x_v, dtype=float)
-    return x_v @ sylvester(x_v.shape[-1]).T
+    a = np.asarray(x_v, dtype=np.float64)
+    out: NDArray[np.float64] = a @ sylvester(a.shape[-1]).T
+    return out
 
 
 def forces_to_modes(f: ArrayLike) -> NDArray[np.float64]:
     """Forces to modal forces: ``F_v = H_n^T F`` (H is symmetric)."""
-    f = np.asarray(f, dtype=float)
-    return f @ sylvester(f.shape[-1])
+    a = np.asarray(f, dtype=np.float64)
+    out: NDArray[np.float64] = a @ sylvester(a.shape[-1])
+    return out
 
 
 def forces_from_modes(f_v: ArrayLike) -> NDArray[np.float64]:
     """Modal forces to forces: ``F = (1/n) H_n^T F_v`` (eq. (4))."""
-    f_v = np.asarray(f_v, dtype=float)
-    n = f_v.shape[-1]
-    return f_v @ sylvester(n) / n
+    a = np.asarray(f_v, dtype=np.float64)
+    n = a.shape[-1]
+    out: NDArray[np.float64] = a @ sylvester(n) / n
+    return out
 
 
 def modal_matrix(m: ArrayLike) -> NDArray[np.float64]:
     """Modal form of an inertia or damping matrix: ``M_v = H_n^T M H_n`` (eq. (5))."""
-    m = np.asarray(m, dtype=float)
-    h = sylvester(m.shape[0])
-    return h.T @ m @ h
+    a = np.asarray(m, dtype=np.float64)
+    h = sylvester(a.shape[0])
+    out: NDArray[np.float64] = h.T @ a @ h
+    return out
 
 
-def to_modes2(a, b):
+def to_modes2(a: Elementwise, b: Elementwise) -> tuple[Elementwise, Elementwise]:
     """``(1/2) H_2 [a, b]`` written out: ``((a + b)/2, (a - b)/2)`` (sum, difference).
 
     The hot loops of the bilateral controller call this specialization; it works on floats and on numpy
@@ -80,11 +87,11 @@ def to_modes2(a, b):
     return 0.5 * (a + b), 0.5 * (a - b)
 
 
-def forces_to_modes2(fa, fb):
+def forces_to_modes2(fa: Elementwise, fb: Elementwise) -> tuple[Elementwise, Elementwise]:
     """``H_2^T [fa, fb]`` written out: ``(fa + fb, fa - fb)``."""
     return fa + fb, fa - fb
 
 
-def forces_from_modes2(fs, fd):
+def forces_from_modes2(fs: Elementwise, fd: Elementwise) -> tuple[Elementwise, Elementwise]:
     """``(1/2) H_2^T [fs, fd]`` written out: ``((fs + fd)/2, (fs - fd)/2)`` (eq. (4))."""
     return 0.5 * (fs + fd), 0.5 * (fs - fd)

@@ -16,9 +16,12 @@ the previous sample (held by the plant over ``[t_{k-1}, t_k)``), ``v`` the veloc
 
 from __future__ import annotations
 
+from hadamard_contact_ros.core.elementwise import Elementwise
 
-def observer_update(z_prev, force_prev, velocity, cutoff: float, nominal_mass, ts: float,
-                    nominal_damping=0.0):
+
+def observer_update(z_prev: Elementwise, force_prev: Elementwise, velocity: Elementwise, cutoff: Elementwise,
+                    nominal_mass: Elementwise, ts: float, nominal_damping: Elementwise = 0.0
+                    ) -> tuple[Elementwise, Elementwise]:
     """One sample of the observer; returns ``(z_k, estimate_k)``.
 
     ``cutoff`` is ``g`` [rad/s], ``nominal_mass`` ``J_n`` [kg], ``nominal_damping`` ``D_n`` [N s/m]

@@ -14,9 +14,11 @@ Runge-Kutta steps (for comparison, and for plants with non-linear terms).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+
+from hadamard_contact_ros.core.elementwise import Elementwise
 
 
 def zoh_transition(mass: float, damping: float, ts: float) -> tuple[float, float, float, float, float, float]:
@@ -33,7 +35,8 @@ def zoh_transition(mass: float, damping: float, ts: float) -> tuple[float, float
     a = c * ts
     d = -math.expm1(-a)
     if a < 1e-2:
-        rest = ts * a * (1 / 2 - a * (1 / 6 - a * (1 / 24 - a * (1 / 120 - a * (1 / 720 - a * (1 / 5040 - a / 40320))))))
+        inner = 1 / 120 - a * (1 / 720 - a * (1 / 5040 - a / 40320))
+        rest = ts * a * (1 / 2 - a * (1 / 6 - a * (1 / 24 - a * inner)))
     else:
         rest = ts - d / c
     return 1.0, d / c, 0.0, math.exp(-a), rest / damping, d / (c * mass)
@@ -48,6 +51,7 @@ class LinearActuatorModel:
     ts: float
     integrator: str = 'exact'
     substeps: int = 10
+    _c: tuple[float, float, float, float, float, float] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         a = np.array([[0.0, 1.0], [0.0, -self.damping / self.mass]])
@@ -66,15 +70,15 @@ class LinearActuatorModel:
                 phi, gamma = p @ phi, p @ gamma + q
         else:
             raise ValueError(f"integrator must be 'exact' or 'rk4', got {self.integrator!r}")
-        object.__setattr__(self, '_c', tuple(float(c) for c in
-                                             (phi[0, 0], phi[0, 1], phi[1, 0], phi[1, 1], gamma[0], gamma[1])))
+        object.__setattr__(self, '_c', (float(phi[0, 0]), float(phi[0, 1]), float(phi[1, 0]), float(phi[1, 1]),
+                                        float(gamma[0]), float(gamma[1])))
 
     @property
     def coefficients(self) -> tuple[float, float, float, float, float, float]:
         """``(Phi_00, Phi_01, Phi_10, Phi_11, Gamma_0, Gamma_1)`` of one period."""
         return self._c
 
-    def step(self, x, v, u):
+    def step(self, x: Elementwise, v: Elementwise, u: Elementwise) -> tuple[Elementwise, Elementwise]:
         """State after one period with ``u`` held; floats or arrays."""
         p00, p01, p10, p11, g0, g1 = self._c
         return p00 * x + p01 * v + g0 * u, p10 * x + p11 * v + g1 * u

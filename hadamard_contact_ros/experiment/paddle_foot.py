@@ -37,8 +37,16 @@ from hadamard_contact_ros.experiment.graph import NodeSpec
 from hadamard_contact_ros.foot import topics as T
 from hadamard_contact_ros.foot.analysis import label_of, report_comparison, report_result, summary_line
 from hadamard_contact_ros.foot.bag_io import result_from_bag
-from hadamard_contact_ros.foot.config import (CONTROLLER, DEFAULT_CONFIG, PLANT, config_of, effective_sections,
-                                              load_sections, params_document, parse_overrides)
+from hadamard_contact_ros.foot.config import (
+    CONTROLLER,
+    DEFAULT_CONFIG,
+    PLANT,
+    config_of,
+    effective_sections,
+    load_sections,
+    params_document,
+    parse_overrides,
+)
 from hadamard_contact_ros.foot.offline import ICEM_CHOICES as MODES
 from hadamard_contact_ros.foot.offline import run_offline
 from hadamard_contact_ros.foot.params import TERRAINS

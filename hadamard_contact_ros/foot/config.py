@@ -15,8 +15,15 @@ from typing import Any
 
 import yaml
 
-from hadamard_contact_ros.foot.params import (FootMetricsParams, FootPlantParams, FootSimConfig, GroundParams,
-                                              IcemControllerParams, TerrainParams, WalkingParams)
+from hadamard_contact_ros.foot.params import (
+    FootMetricsParams,
+    FootPlantParams,
+    FootSimConfig,
+    GroundParams,
+    IcemControllerParams,
+    TerrainParams,
+    WalkingParams,
+)
 from hadamard_contact_ros.lockstep.params import LoopParams, ResponderParams
 from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.spec import from_mapping, specs, to_mapping

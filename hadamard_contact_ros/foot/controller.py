@@ -141,7 +141,8 @@ class IcemController:
         return np.array([-load, 0.0, 0.0])
 
     # --- references -----------------------------------------------------------------------------
-    def _swing_reference(self, st: ControllerState, plan: FootPlan, t: float):
+    def _swing_reference(self, st: ControllerState, plan: FootPlan, t: float
+                         ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Planned modal pose, rate, acceleration, blended from the lift-off pose."""
         bl, bld, bldd = _smoothstep((t - st.t_liftoff) / self.p.swing_blend)
         tb = self.p.swing_blend

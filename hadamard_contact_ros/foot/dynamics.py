@@ -118,7 +118,8 @@ class FootPlant:
 
     # --- dynamics ---------------------------------------------------------------------------------
     def clip_command(self, command: ArrayLike) -> NDArray[np.float64]:
-        return np.clip(np.asarray(command, dtype=float), -self.limits, self.limits)
+        out: NDArray[np.float64] = np.clip(np.asarray(command, dtype=np.float64), -self.limits, self.limits)
+        return out
 
     def step(self, state: FootState, command: ArrayLike) -> FootState:
         """Advance one control period from ``state`` with ``command`` (3,) held: state at ``k + 1``."""
@@ -144,7 +145,8 @@ class FootPlant:
         u0, u1, u2 = (float(x) for x in u)
         im0, im1, im2 = (float(x) for x in inv_m)
 
-        def acc(z, ph, th, vz, vph, vth, tau):
+        def acc(z: float, ph: float, th: float, vz: float, vph: float, vth: float,
+                tau: float) -> tuple[float, float, float]:
             fz = fr = fp = 0.0
             for i in range(4):
                 x, y = cx[i], cy[i]

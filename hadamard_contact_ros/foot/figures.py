@@ -15,10 +15,12 @@ from typing import Any
 import matplotlib
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
-from hadamard_contact_ros.foot.geometry import cop_excursion  # noqa: E402
+from hadamard_contact_ros.foot.geometry import cop_excursion
 
 FOOT_NAMES = ('left', 'right')
 FOOT_COLORS = ('tab:blue', 'tab:orange')
@@ -29,7 +31,7 @@ def _label(r: Any) -> str:
     return f'{who}, terrain {r.config.terrain.terrain}'
 
 
-def _touchdowns(ax, r: Any) -> None:
+def _touchdowns(ax: Axes, r: Any) -> None:
     for _, f, t_td in r.landings:
         ax.axvline(t_td, color=FOOT_COLORS[f], lw=0.6, ls=':', alpha=0.8)
 
@@ -132,7 +134,7 @@ def plot_landing_compare(base: Any, icem: Any, path: str | Path, landing: int = 
     return _save(fig, path)
 
 
-def _save(fig, path: str | Path) -> Path:
+def _save(fig: Figure, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()

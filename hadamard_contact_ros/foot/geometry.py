@@ -44,17 +44,18 @@ def pose_jacobian(a: float, b: float) -> NDArray[np.float64]:
 
 def corner_heights(q: ArrayLike, a: float, b: float) -> NDArray[np.float64]:
     """Small-angle corner heights ``z_i = z + y_i phi - x_i theta`` of pose(s) ``q`` (..., 3) -> (..., 4)."""
-    q = np.asarray(q, dtype=float)
-    return q @ pose_jacobian(a, b).T
+    out: NDArray[np.float64] = np.asarray(q, dtype=np.float64) @ pose_jacobian(a, b).T
+    return out
 
 
 def corner_heights_exact(q: ArrayLike, a: float, b: float) -> NDArray[np.float64]:
     """Corner heights for the finite rotation ``R = R_y(theta) R_x(phi)``:
     ``z_i = z - x_i sin(theta) + y_i cos(theta) sin(phi)``. Affine in (x_i, y_i), so also twist-free."""
-    q = np.asarray(q, dtype=float)
+    pose = np.asarray(q, dtype=np.float64)
     c = corners(a, b)
-    z, phi, th = q[..., 0:1], q[..., 1:2], q[..., 2:3]
-    return z - c[:, 0] * np.sin(th) + c[:, 1] * np.cos(th) * np.sin(phi)
+    z, phi, th = pose[..., 0:1], pose[..., 1:2], pose[..., 2:3]
+    out: NDArray[np.float64] = z - c[:, 0] * np.sin(th) + c[:, 1] * np.cos(th) * np.sin(phi)
+    return out
 
 
 def modal_scale(a: float, b: float) -> NDArray[np.float64]:
@@ -80,7 +81,8 @@ def force_modes(f: ArrayLike) -> NDArray[np.float64]:
 
 def twist(heights: ArrayLike) -> NDArray[np.float64]:
     """Non-flatness mode ``(1/4) H4[3] h`` of four corner heights (..., 4)."""
-    return np.asarray(heights, dtype=float) @ TWIST_SIGNS / 4.0
+    out: NDArray[np.float64] = np.asarray(heights, dtype=np.float64) @ TWIST_SIGNS / 4.0
+    return out
 
 
 def generalized_forces(f: ArrayLike, a: float, b: float) -> NDArray[np.float64]:
@@ -115,4 +117,5 @@ def cop(f: ArrayLike) -> NDArray[np.float64]:
 def cop_excursion(f: ArrayLike) -> NDArray[np.float64]:
     """``max(|cop_x| / a, |cop_y| / b)``: 0 at the sole centre, 1.0 at its edge (NaN when unloaded)."""
     c = cop(f)
-    return np.max(np.abs(c), axis=-1)
+    out: NDArray[np.float64] = np.max(np.abs(c), axis=-1)
+    return out

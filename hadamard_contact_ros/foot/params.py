@@ -21,6 +21,7 @@ controller's nominal masses and geometry against the plant's true ones):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from hadamard_contact_ros.params import ParameterError, from_mapping, param, validate
 
@@ -211,18 +212,18 @@ class FootSimConfig:
             raise ParameterError(f'controller.control_period={c.control_period:g} differs from '
                                  f'plant.control_period={p.control_period:g}: lockstep needs one period')
         steps_per_phase = (w.single_support / p.control_period, w.double_support / p.control_period)
-        for name, v in zip(('single_support', 'double_support'), steps_per_phase):
+        for name, v in zip(('single_support', 'double_support'), steps_per_phase, strict=True):
             if abs(v - round(v)) > 1e-6:
                 raise ParameterError(f'walking.{name} must be a whole number of control periods')
 
     @classmethod
-    def from_mapping(cls, values: dict | None = None) -> 'FootSimConfig':
+    def from_mapping(cls, values: dict[str, Any] | None = None) -> 'FootSimConfig':
         """Build from flat ``{'controller.icem': False, 'terrain.terrain': 'bump', ...}``; typos are errors."""
         values = dict(values or {})
         unknown = [k for k in values if not k.startswith(cls.PREFIXES)]
         if unknown:
             raise ParameterError(f'{unknown[0]}: unknown parameter group; use one of {", ".join(cls.PREFIXES)}')
-        parts = {}
+        parts: dict[str, Any] = {}
         for name, typ in (('plant', FootPlantParams), ('ground', GroundParams), ('terrain', TerrainParams),
                           ('walking', WalkingParams), ('controller', IcemControllerParams),
                           ('metrics', FootMetricsParams)):

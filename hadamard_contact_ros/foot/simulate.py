@@ -24,7 +24,7 @@ from hadamard_contact_ros.foot.controller import ControllerState, IcemController
 from hadamard_contact_ros.foot.dynamics import FootPlant, FootState
 from hadamard_contact_ros.foot.geometry import force_modes, gap_modes
 from hadamard_contact_ros.foot.params import FootSimConfig, IcemControllerParams
-from hadamard_contact_ros.foot.terrain import Terrain
+from hadamard_contact_ros.foot.terrain import Patch, Terrain
 from hadamard_contact_ros.foot.walking import STANCE, WalkingPattern
 
 
@@ -56,7 +56,7 @@ class FootResult:
     load_ref: NDArray[np.float64]          # (K+1, 2)
     saturated: NDArray[np.bool_]           # (K+1, 2) the controller cut the command at a limit
     landings: list[tuple[int, int, float]] = field(default_factory=list)   # (j, foot, planned touchdown)
-    patches: list = field(default_factory=list)
+    patches: list[Patch] = field(default_factory=list)
 
     @property
     def true_gap_modes(self) -> NDArray[np.float64]:
@@ -117,7 +117,7 @@ def simulate(config: FootSimConfig | None = None, last_step: int | None = None,
     control = np.zeros(shape + (4,), dtype=np.int8)
     situation = np.zeros(shape, dtype=np.int8)
     saturated = np.zeros(shape, dtype=bool)
-    com_x, zmp, t_arr = np.zeros(n + 1), np.zeros(n + 1), np.arange(n + 1) * ts
+    com_x, zmp, t_arr = np.zeros(n + 1), np.zeros(n + 1), np.arange(n + 1, dtype=np.float64) * ts
 
     states, cstates = initial_states(pattern, plants, ctrl)
     for k in range(n + 1):
@@ -166,7 +166,7 @@ def result_from_measurements(config: FootSimConfig, q: NDArray[np.float64], qd: 
     pattern, terrain, plants, _ = build(config)
     n = q.shape[0]
     ts = config.plant.control_period
-    t = np.arange(n) * ts
+    t = np.arange(n, dtype=np.float64) * ts
     com_x, zmp = np.zeros(n), np.zeros(n)
     foot_x, plan_z, plan_load = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
     plan_stance = np.zeros((n, 2), dtype=bool)
@@ -200,4 +200,5 @@ def _cut(command: NDArray[np.float64], reference: NDArray[np.float64] | None) ->
     command = np.asarray(command, dtype=float)
     if reference is None:
         return np.zeros(command.shape[:2], dtype=bool)
-    return (np.abs(np.asarray(reference, dtype=float) - command) > 0.0).any(axis=-1)
+    cut = (np.abs(np.asarray(reference, dtype=float) - command) > 0.0).any(axis=-1)
+    return np.asarray(cut, dtype=np.bool_)

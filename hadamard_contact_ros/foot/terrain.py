@@ -130,4 +130,4 @@ class Terrain:
         if js[0] == js[1] == js[2] == js[3]:
             return self.patch(js[0]).height(xs - js[0] * self.step, ys)
         return np.array([float(self.patch(j).height(np.array(x - j * self.step), np.array(y)))
-                         for j, x, y in zip(js, xs, ys)])
+                         for j, x, y in zip(js, xs, ys, strict=True)])

@@ -8,11 +8,13 @@ left_non_flatness, right_...``. Every message is stamped ``t_k = k Ts`` of the s
 
 Signs: heave ``z`` [m] up (sole centre height in the world frame), roll ``phi`` [rad] about +x (positive
 lifts the left edge), pitch ``theta`` [rad] about +y (positive lowers the toe), so corner heights are
-``z_i = z + y_i phi - x_i theta``; gaps ``g_i = z_i - h_i`` [m], positive above the ground; corner forces ``f_i >= 0`` [N], the ground
-pushing up on the sole.
+``z_i = z + y_i phi - x_i theta``; gaps ``g_i = z_i - h_i`` [m], positive above the ground; corner forces
+``f_i >= 0`` [N], the ground pushing up on the sole.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 from hadamard_contact_ros.foot.geometry import CORNER_NAMES, GAP_MODE_NAMES, JOINT_NAMES
 
@@ -84,7 +86,7 @@ ARRAYS: dict[str, str] = {
 """Which of position (p), velocity (v) and effort (e) each topic carries (the others are empty)."""
 
 
-def parameters_text(node: str, parameters: dict, from_step: int = 0) -> str:
+def parameters_text(node: str, parameters: dict[str, Any], from_step: int = 0) -> str:
     """The ``/foot/parameters`` payload."""
     import json
     return json.dumps({'node': node, 'from_step': int(from_step), 'parameters': parameters}, sort_keys=True)

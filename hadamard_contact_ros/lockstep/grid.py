@@ -4,5 +4,5 @@ from __future__ import annotations
 
 
 def period_ns(ts: float) -> int:
-    """The control period ``Ts`` [s] in integer nanoseconds; ``t_k = k * period_ns(Ts)`` exactly."""
+    """The control period ``Ts`` [s] in integer nanoseconds, so that every ``t_k`` is an exact integer."""
     return int(round(ts * 1e9))

@@ -1,0 +1,25 @@
+"""Fixtures shared by the test modules."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope='session')
+def ruff_findings() -> list[str]:
+    """``ruff check`` of the whole repository as ``ruff.toml`` configures it: one line per finding
+    (``path:line:col: CODE message``)."""
+    r = subprocess.run([sys.executable, '-m', 'ruff', 'check', '--no-cache', '--output-format', 'concise',
+                        str(REPO)], cwd=REPO, capture_output=True, text=True, timeout=300)
+    if 'No module named ruff' in r.stderr:
+        pytest.fail('ruff is not installed; scripts/setup_env.sh --test installs requirements-test.txt')
+    if r.returncode not in (0, 1):
+        pytest.fail(f'ruff failed (exit {r.returncode}): {r.stderr.strip()}')
+    return [line for line in r.stdout.splitlines() if re.match(r'^\S+:\d+:\d+: [A-Z]+\d+ ', line)]
