@@ -1,4 +1,4 @@
-"""Every benchmark of issue 5, one after another (never in parallel), and a JSON summary.
+"""Every benchmark, one after another (never in parallel), and a JSON summary.
 
     python -m bench.run_all [--out bench/results/summary.json] [--quick]
 

@@ -1,4 +1,4 @@
-# The default bilateral experiment (paper Table I, DESIGN.md section 1). SI units throughout.
+# The default bilateral experiment (paper Table I; docs/design.md, "Bilateral system"). SI units throughout.
 # Loaded by every node with:  --ros-args --params-file config/bilateral.yaml
 # and by `simulate` for the same experiment in one process.
 /**:

@@ -1,4 +1,4 @@
-# The default ICEM paddle-foot experiment (paper section III, DESIGN.md section 2). SI units throughout.
+# The default ICEM paddle-foot experiment (paper section III; docs/design.md, "Paddle foot"). SI units throughout.
 # Loaded by both nodes with:  --ros-args --params-file config/paddle_foot.yaml
 # and by `simulate --system paddle_foot` / experiments/paddle_foot.sh for the same experiment.
 # Parameter names are <group>.<name>; the walk is set once in /** so plant and controller plan the same one.

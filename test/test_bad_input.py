@@ -1,5 +1,5 @@
 """Every subscriber of the bilateral graph against random and malformed messages, and every node's parameter
-validation against random values (issue 6, "Bad input"), with the real rclpy nodes and message objects.
+validation against random values (docs/reliability.md, "Bad input"), with the real rclpy nodes and message objects.
 
 The nodes are built in this process (one rclpy context in a leased ROS domain, localhost discovery) and
 their (raw) subscription callbacks are called directly with the CDR bytes of each message, so it meets

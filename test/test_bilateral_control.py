@@ -1,7 +1,7 @@
 """The modal bilateral controller against closed-form responses, the wall, the operator and the default
-experiment (paper section II, DESIGN.md section 1).
+experiment (paper section II; docs/design.md, "Bilateral system").
 
-Signs (DESIGN.md "Plants and signs"): a device is ``J x'' + D x' = F + f`` with ``f = -F_ext`` the force the
+Signs (docs/design.md, "Units and signs"): a device is ``J x'' + D x' = F + f`` with ``f = -F_ext`` the force the
 outside applies along +x. The controller's ``external_sum`` estimates ``f_m + f_s``; the paper's sum-mode
 reaction ``F_vs_res = F_m_ext + F_s_ext = -(f_m + f_s)``.
 """

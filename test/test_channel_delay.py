@@ -1,5 +1,5 @@
 """The master-slave channel (delay, jitter, loss) and what it does to the bilateral system; saturation and
-anti-windup at system level (issue 6, "Faults").
+anti-windup at system level (docs/reliability.md, "Faults").
 
 Figures quoted in docs/reliability.md come from :func:`delay_sweep` (run this file with ``-s`` to print them).
 """

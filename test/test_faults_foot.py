@@ -1,4 +1,4 @@
-"""Faults injected into the real paddle-foot graph (node processes over DDS, issue 6): the controller hangs
+"""Faults injected into the real paddle-foot graph (node processes over DDS): the controller hangs
 (SIGSTOP) or dies (SIGKILL) in the middle of a lockstep walk, or pauses in a free-running one; run-time
 parameter changes through the nodes' services. The runner is the one of ``experiments/paddle_foot.sh``;
 every run leases its own ROS domain with localhost discovery; waits are generous bounds on conditions,

@@ -1,4 +1,4 @@
-"""Faults injected into the real bilateral graph (node processes over DDS, issue 6): bad parameters at
+"""Faults injected into the real bilateral graph (node processes over DDS): bad parameters at
 start-up and at run time, a rogue publisher, a paused controller in free-running and in lockstep mode, and
 two experiments at once. Every process runs in a leased ROS domain with localhost discovery; no assertion
 depends on how fast anything runs (waits are generous bounds, not measurements).

@@ -1,4 +1,4 @@
-"""Actuator limits of the paddle foot (issue 6), offline: what the controller's limits cut is reported
+"""Actuator limits of the paddle foot, offline: what the controller's limits cut is reported
 (``Diagnostics.reference``, ``/foot/saturation``, ``FootResult.saturated``), and the observers take the
 command the plant reports as applied, so a plant that saturates below the controller's limits does not
 wind them up (the bilateral controller does the same with its plants' applied forces)."""

@@ -1,4 +1,4 @@
-"""The paddle-foot node graph (issue 4): real node processes over DDS against the offline ``simulate``, the
+"""The paddle-foot node graph: real node processes over DDS against the offline ``simulate``, the
 script's outputs, ICEM against the baseline, ``analyze`` on the graph's bag, and the nodes' input checks.
 
 One short walk (one landing, 1350 control steps) per controller on the height-error terrain, run by

@@ -1,4 +1,4 @@
-"""Sylvester Hadamard matrices and the modal transforms (paper eqs. (2)-(5), DESIGN.md section 1)."""
+"""Sylvester Hadamard matrices and the modal transforms (paper eqs. (2)-(5); docs/design.md, "Hadamard modes")."""
 
 import numpy as np
 import pytest
@@ -35,7 +35,7 @@ def test_sylvester_orthogonality_and_structure(n):
 def test_sylvester_small_orders_written_out():
     np.testing.assert_array_equal(hd.sylvester(1), [[1.0]])
     np.testing.assert_array_equal(hd.sylvester(2), [[1, 1], [1, -1]])
-    # DESIGN.md section 2: the H4 rows used for the paddle foot modes.
+    # docs/design.md, "Geometry and modes": the H4 rows used for the paddle foot modes.
     np.testing.assert_array_equal(hd.sylvester(4), [[1, 1, 1, 1], [1, -1, 1, -1], [1, 1, -1, -1], [1, -1, -1, 1]])
 
 
@@ -93,7 +93,7 @@ def test_written_out_n2_forms_equal_matrix_forms_on_floats(a, b):
     np.testing.assert_allclose(hd.to_modes2(a, b), hd.to_modes([a, b]), rtol=1e-15, atol=1e-12)
     np.testing.assert_allclose(hd.forces_to_modes2(a, b), hd.forces_to_modes([a, b]), rtol=1e-15, atol=1e-12)
     np.testing.assert_allclose(hd.forces_from_modes2(a, b), hd.forces_from_modes([a, b]), rtol=1e-15, atol=1e-12)
-    # Sum and difference, as named in DESIGN.md.
+    # Sum and difference, as docs/design.md names them.
     assert hd.to_modes2(a, b)[0] == pytest.approx((a + b) / 2)
     assert hd.to_modes2(a, b)[1] == pytest.approx((a - b) / 2)
 
@@ -117,7 +117,7 @@ def test_modal_inertia_is_eq5(jm, js):
 
 
 def test_modal_inertia_and_damping_of_table_one():
-    # DESIGN.md: J = 0.5 kg, D = 0.1 N s/m per device -> J_v = diag(1, 1), D_v = diag(0.2, 0.2).
+    # Table I: J = 0.5 kg, D = 0.1 N s/m per device -> J_v = diag(1, 1), D_v = diag(0.2, 0.2).
     np.testing.assert_allclose(hd.modal_matrix(np.diag([0.5, 0.5])), np.diag([1.0, 1.0]))
     np.testing.assert_allclose(hd.modal_matrix(np.diag([0.1, 0.1])), np.diag([0.2, 0.2]))
 

@@ -1,4 +1,4 @@
-"""The lockstep protocol core (DESIGN.md section 3): StepBarrier on the plant side, Responder on the
+"""The lockstep protocol core (docs/design.md, "The lockstep protocol"): StepBarrier on the plant side, Responder on the
 controller/environment side. Everything is keyed by step index, never by arrival order."""
 
 import pytest
@@ -138,7 +138,7 @@ SOURCES = ('master', 'slave')
 
 def lockstep_network(data, stateful, steps):
     """Two plants in lockstep with one responder over a network that delivers in any order, duplicates and
-    loses messages; plants re-send their state for their current step when they time out (DESIGN.md).
+    loses messages; plants re-send their state for their current step when they time out.
 
     A plant at step k publishes its state for k and moves to k+1 when the responder's answer for k reaches
     it, so the inputs of consecutive steps interleave (one plant already at k+1, the other still at k).

@@ -1,25 +1,11 @@
 """The communication channel between the master side and the slave side, on the step grid (ROS-free).
 
-Teleoperation over a network: the master (with the operator) is on one side, the slave (with the
-environment) and the **controller on the slave side**. So
-
-* **uplink**: the master's state ``(x_m, v_m, applied force, [f_h with force sensing])`` sent at step ``k``
-  reaches the controller at step ``k + d + j_k``, or never (lost);
-* **downlink**: the master's actuator command computed at step ``k`` reaches the master at step
-  ``k + d + j'_k``, or never;
-* the slave's state and command do not cross the channel.
-
-``d`` is the constant one-way delay (``channel_delay_steps``, so the round trip is ``2 d`` steps),
-``j_k`` an extra delay drawn uniformly from ``0..channel_jitter_steps``, and each sample is lost with
-probability ``channel_loss``. The receiver holds the newest sample that has arrived (by send step: a
-sample overtaken by a newer one is dropped, as a UDP teleoperation link does); before the first arrival
-the controller holds the master's state of step 0 (the session starts from a known pose) and the master
-holds a zero command (the safe state).
-
-The draws are a pure function of ``(channel_seed, direction, k)`` (a splitmix64 hash), never of the call
-order or the wall clock, so in lockstep the controller node and :func:`~.simulate.simulate` see exactly
-the same arrivals and the graph still equals ``simulate``. With every parameter 0 the channel is the
-identity (``deliver(k, x) is x``).
+The controller is on the slave side: the master's state reaches it through the uplink, its master command
+reaches the master through the downlink, each ``channel_delay_steps`` late plus a jitter drawn from
+``0..channel_jitter_steps``, or lost with probability ``channel_loss``; the receiver holds the newest
+sample that has arrived. The draws are a pure function of ``(channel_seed, direction, k)`` (a splitmix64
+hash), so in lockstep the node and :func:`~.simulate.simulate` see the same arrivals. With every parameter
+0 the channel is the identity (``deliver(k, x) is x``). docs/design.md, "Master-slave channel".
 """
 
 from __future__ import annotations

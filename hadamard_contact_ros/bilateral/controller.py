@@ -1,23 +1,11 @@
 """The modal bilateral controller (paper section II, Fig. 3) and the position-symmetric baselines (Fig. 2).
 
-Per control step, from the master and slave states at ``t_k``:
-
-1. modes: ``x_v = (1/2) H2 [x_m, x_s]`` (eq. (2)), the same for velocities;
-2. per mode a workspace DOB, ``F_dis_hat = Q(s)(F_v - J_vn s^2 x_v)`` (eq. (9)), and in the sum mode a
-   reaction force observer ``F_ext_hat`` (or the force sensors);
-3. acceleration references: difference mode PD (eq. (13), derivative on the measurement)
-   ``a_vd = Kp (x_vd_cmd - x_vd) - Kv v_vd``; sum mode virtual-mass force control (eq. (15))
-   ``a_vs = (F_vs_cmd - F_vs_res - Bv v_vs) / Mv`` with ``F_vs_res`` the modal reaction
-   ``F_ext = -(f_h + f_e)``;
-4. robust acceleration control ``F_v = J_vn a_ref + F_dis_hat`` (eq. (10)) and back to the devices with
-   ``F_ms = (1/2) H2^T F_v`` (eq. (4)); each device force saturates at ``force_limit``, and the observers are
-   fed the saturated (applied) force, so they do not wind up.
-
-Variants (``controller``): ``modal``; ``position_symmetric``, the traditional symmetric position servo with
-no sum-mode control at all (``F_vs = 0``); ``position_symmetric_dob``, the sum-mode DOB with ``a_vs = 0``.
-
-The state is explicit (:class:`ControllerState`) and every function works element-wise on floats (the node,
-one offline run) or arrays (a batch of scenarios).
+Per step, from the master and slave states at ``t_k``: modes ``x_v = (1/2) H2 [x_m, x_s]``; a DOB and an
+RFOB per mode; difference-mode PD ``a_vd = Kp (x_vd_cmd - x_vd) - Kv v_vd`` and sum-mode virtual-mass force
+control ``a_vs = (F_vs_cmd - F_vs_res - Bv v_vs) / Mv``; ``F_v = J_vn a_ref + F_dis_hat``, back to the
+devices with ``F = (1/2) H2^T F_v`` and saturated at ``force_limit``, the observers fed the applied force
+(docs/design.md, "Controller"). The state is explicit (:class:`ControllerState`) and every function works
+element-wise on floats (the node, one offline run) or arrays (a batch of scenarios).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The operator: a hand impedance around a target motion (DESIGN.md section 1).
+"""The operator: a hand impedance around a target motion (docs/design.md, "Operator and wall").
 
 ``f_h = Kh (x_hd - x_m) + Bh (x_hd' - x_m')`` is the force the hand applies to the master along +x.
 Targets: a minimum-jerk push ``x_hd = A s(tau)``, ``s = 10 tau^3 - 15 tau^4 + 6 tau^5``, held and returned

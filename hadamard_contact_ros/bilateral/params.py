@@ -1,4 +1,5 @@
-"""Parameters of the bilateral system, Table I values and the default experiment (DESIGN.md section 1).
+"""Parameters of the bilateral system, Table I values and the default experiment (docs/design.md,
+"Bilateral system").
 
 Each dataclass is the parameter set of one node; the field names are the ROS parameter names and
 ``config/bilateral.yaml`` sets them per node. ``ts`` (the control period) and ``duration`` appear in

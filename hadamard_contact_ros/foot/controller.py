@@ -1,46 +1,12 @@
 """ICEM controller of one paddle foot: acceleration control with a DOB per rigid mode (paper section III).
 
-Everything runs in the rigid modal coordinates of :mod:`~hadamard_contact_ros.foot.geometry`,
-``x_v = S q = (z, b phi, -a theta)`` (metres of corner height), with modal forces
-``F_v = (F_heave, tau_roll / b, -tau_pitch / a)`` and nominal modal masses ``J_n``. Per mode
-
-    F_v = J_n a_ref + F_dis_hat + F_ff,      F_dis_hat from :func:`~hadamard_contact_ros.core.observer.observer_update`
-
-with the observer fed the command actually applied over the previous sample minus the load feed-forward
-``F_ff``: the feed-forward is added outside the observer (DESIGN.md: one that passed through the DOB would
-be cancelled by it); the DOB still cancels it at low frequency, so it speeds up load changes without
-fighting the loops.
-
-Actuator limits and anti-windup: the command is clipped to the controller's limits
-(``heave_force_limit``, ``roll_torque_limit``, ``pitch_torque_limit``) mode by mode, and the observer is
-fed the command the *plant reports* as applied (:attr:`FootMeasurement.applied`: after the plant's own
-limits, or zero from its free-running watchdog), never the one asked for; only without such a report
-(``applied`` None, or before the first command) does it take the controller's own clipped record. So a
-plant that saturates below the controller's limits, or cuts the command, does not wind the observers up.
-The command asked for before the limits is reported (:attr:`Diagnostics.reference`,
-``/foot/saturation``) with a flag where it was cut.
-
-Situations (``state.situation``), and the control of each mode in them:
-
-* ``SWING``: all three modes track the planned pose by position control (PD, ``kp``, ``kv``), with the
-  reference blended from the pose at lift-off to the plan over ``swing_blend``.
-* ``ALIGN`` (ICEM only, from ``align_time`` before the planned touchdown until contact is detected): the
-  references move (over ``align_blend``) from the plan to the gap modes: roll and pitch drive the
-  left-right and incline-decline gap modes to zero, aligning the sole with the unknown ground; heave
-  tracks an up-down gap reference ``z_plan + v_land (t_td - t)``: the planned height above the ground
-  that the gap sensors see, closing at ``landing_speed`` at the planned touchdown and after it (speed
-  reference limited to ``max_descent_speed``), so the foot touches at about the planned time and speed
-  whatever the ground height.
-* ``STANCE``: ICEM: from detected contact the load ramps in over ``double_support``; heave is force
-  control ``a = (C_f/J_n)(F_total - L - m g) - D_f v`` with ``-L`` fed forward (L ramps from 0 to the body
-  weight over the walk's double-support time), roll and pitch are moment
-  control ``a = (C_m/J_n) F_mode - D_m v`` (modal moments to zero: centred pressure, four corners
-  loaded). Baseline: position control of the planned pose, the planned heave sunk by the expected ground
-  compression ``(L + m g)/(4 K_nominal)``, with the planned load ``-L`` fed forward.
-
-The non-flatness (twist) mode is measured and reported (gap and force modes), never actuated: the rigid
-sole has no twist degree of freedom. The terrain is unknown: the controller sees only the measurement
-(joint states, gaps, corner forces) and the plan.
+In the rigid modal coordinates ``x_v = S q = (z, b phi, -a theta)`` of :mod:`~hadamard_contact_ros.foot.geometry`,
+per mode ``F_v = J_n a_ref + F_dis_hat + F_ff``, the load feed-forward ``F_ff`` outside the observer and the
+observer fed the command the plant reports as applied (after its limits or its watchdog), minus the
+feed-forward. The situation (``SWING``, ``ALIGN``, ``STANCE``) selects each mode's control; the laws and
+their reasons are in docs/design.md, "ICEM controller". The command is clipped to the controller's limits
+mode by mode; the one asked for before the limits is reported (:attr:`Diagnostics.reference`). The
+controller sees only the measurement and the plan, never the terrain.
 """
 
 from __future__ import annotations

@@ -1,22 +1,12 @@
-"""The rigid paddle foot plant: heave, roll, pitch on the unknown ground (DESIGN.md section 2).
+"""The rigid paddle foot plant: heave, roll, pitch on the unknown ground (docs/design.md, "Plant").
 
-One foot, small angles, pose ``q = (z, phi, theta)``:
-
-    m z''          = F_heave - m gravity + sum_i f_i
-    I_roll phi''   = tau_roll  + sum_i  y_i f_i
-    I_pitch theta'' = tau_pitch - sum_i x_i f_i      (i.e. M q'' = u + J^T f + gravity)
-
-with ``f_i`` the unilateral spring-damper ground (:mod:`hadamard_contact_ros.foot.ground`) acting on the
-gaps ``g_i = z_i - h_i``. The command ``u = (F_heave, tau_roll, tau_pitch)`` (the leg's force on the foot,
-positive up, and the ankle torques) is clipped to the actuator limits and held over the control period,
-which is integrated by ``substeps`` classic RK4 steps (0.1 ms by default). The body is carried
-kinematically: the leg load reaches the ground only through the heave command, and the foot's horizontal
-position is the walking pattern's (no slip). The ground heights under the corners are evaluated at
-``t_k`` and ``t_{k+1}`` (the foot moves horizontally in swing) and interpolated linearly in between, so
-the ground's own vertical rate enters the damper.
-
-The plant is deterministic and its state explicit (:class:`FootState`): a lockstep graph that calls
-``measure`` and ``step`` in the same order reproduces :func:`~hadamard_contact_ros.foot.simulate.simulate`.
+``M q'' = u + J^T f + gravity`` for the pose ``q = (z, phi, theta)``, with ``f`` the unilateral
+spring-damper ground (:mod:`hadamard_contact_ros.foot.ground`) on the gaps ``g_i = z_i - h_i`` and the
+command ``u = (F_heave, tau_roll, tau_pitch)`` clipped to the actuator limits and held over the period,
+integrated by ``substeps`` RK4 steps. The ground heights under the corners are evaluated at ``t_k`` and
+``t_{k+1}`` and interpolated in between, so the ground's own vertical rate enters the damper. The state
+is explicit (:class:`FootState`): a lockstep graph that calls ``measure`` and ``step`` in the same order
+reproduces :func:`~hadamard_contact_ros.foot.simulate.simulate`.
 """
 
 from __future__ import annotations

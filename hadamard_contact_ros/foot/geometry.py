@@ -1,4 +1,4 @@
-"""Geometry of the rectangular paddle foot and its Hadamard modes (paper eq. (20), DESIGN.md section 2).
+"""Geometry of the rectangular paddle foot and its Hadamard modes (paper eq. (20); docs/design.md, "Paddle foot").
 
 Corner order: 1 FL ``(+a,+b)``, 2 FR ``(+a,-b)``, 3 RL ``(-a,+b)``, 4 RR ``(-a,-b)`` (x forward, y left).
 With Sylvester ``H4`` (rows ``[1,1,1,1]``, ``[1,-1,1,-1]``, ``[1,1,-1,-1]``, ``[1,-1,-1,1]``):

@@ -1,4 +1,4 @@
-"""Unilateral spring-damper ground at the four corners (DESIGN.md section 2).
+"""Unilateral spring-damper ground at the four corners (docs/design.md, "Plant").
 
 ``f_i = max(0, -K g_i - B g_i')`` while ``g_i < 0`` (penetration), else 0. The ``max`` keeps the damper
 from pulling a separating corner back (the ground never pulls).

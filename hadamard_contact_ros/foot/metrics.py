@@ -1,4 +1,4 @@
-"""Landing and run metrics of a walk (issue 4), from a :class:`~hadamard_contact_ros.foot.simulate.FootResult`.
+"""Landing and run metrics of a walk, from a :class:`~hadamard_contact_ros.foot.simulate.FootResult`.
 
 All metrics use the true gaps and ground forces of the plant (not the sensor readings). Per landing ``j``
 (foot ``f``, planned touchdown ``t_td``), with touchdown the first sample from the second half of the swing on

@@ -1,21 +1,11 @@
-"""Parameter sets of the ICEM paddle foot (DESIGN.md section 2), one frozen dataclass per node role.
+"""Parameter sets of the ICEM paddle foot (docs/design.md, "Paddle foot"), one frozen dataclass per node role.
 
 Each field is a declared parameter (:func:`hadamard_contact_ros.params.param`): SI units, a range, a
-description. The ROS nodes declare them as ROS parameters; offline code builds them with
-``from_mapping``. Defaults are the "worked model" of DESIGN.md: sole 0.20 x 0.10 m, foot 1.5 kg, body
-30 kg carried kinematically, z_c = 0.6 m, step 0.2 m, single support 0.6 s, double support 0.15 s,
-swing height 40 mm, ground 1e5 N/m and 1e3 N s/m per corner, control period 1 ms, plant at 0.1 ms.
-
-Who reads what (the group names are the prefixes of :meth:`FootSimConfig.from_mapping`, and suit ROS
-parameter names such as ``walking.step_length``; some names repeat across groups on purpose, e.g. the
-controller's nominal masses and geometry against the plant's true ones):
-
-* ``plant.`` :class:`FootPlantParams`, ``ground.`` :class:`GroundParams`, ``terrain.`` :class:`TerrainParams`
-  - the plant (``paddle_foot_plant``); the controller never sees ground or terrain values (unknown ground).
-* ``walking.`` :class:`WalkingParams` - the walking pattern; the plant (for the kinematic horizontal foot
-  path) and the controller (plan, body weight, load-transfer time) build the same pattern from it.
-* ``controller.`` :class:`IcemControllerParams` - ``icem_controller``.
-* ``metrics.`` :class:`FootMetricsParams` - the analysis.
+description. The group prefixes of :meth:`FootSimConfig.from_mapping` are the ROS parameter prefixes:
+``plant.``, ``ground.``, ``terrain.`` (the plant only: the controller never sees the ground), ``walking.``
+(plant and controller build the same pattern from it), ``controller.`` (``icem_controller``) and
+``metrics.`` (the analysis). Some names repeat across groups on purpose: the controller's nominal masses
+and geometry against the plant's true ones.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The lockstep protocol in simulated time, free of ROS (DESIGN.md section 3).
+"""The lockstep protocol in simulated time, free of ROS (docs/design.md, "The lockstep protocol").
 
 Everything is keyed by step index ``k`` (from the header stamp ``k Ts``), never by arrival order:
 
