@@ -4,7 +4,7 @@ The ROS-free core lives in :mod:`hadamard_contact_ros.core` (Hadamard transforms
 :mod:`hadamard_contact_ros.bilateral` and :mod:`hadamard_contact_ros.foot` (the paper's two systems),
 :mod:`hadamard_contact_ros.lockstep` (the step protocol) and :mod:`hadamard_contact_ros.params`
 (parameter specifications). Only :mod:`hadamard_contact_ros.ros`, the node modules and ``sim_nodes``
-import rclpy.
+import rclpy. Imports go only down the layers of docs/design.md ("Layers").
 """
 
 __version__ = '0.1.0'

@@ -5,11 +5,21 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
+from hadamard_contact_ros.experiment.domain import DomainLease
+
 REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def domain() -> Iterator[int]:
+    """A ROS domain id of this test's own (leased for the test, released after it)."""
+    with DomainLease() as lease:
+        yield lease.domain_id
 
 
 @pytest.fixture(scope='session')

@@ -1,6 +1,6 @@
-"""Running our nodes as real processes in tests: a leased ROS domain, environment, readiness, clean stops.
+"""Running our nodes as real processes in tests: environment, readiness, clean stops.
 
-Each test takes the ``domain`` fixture (import it into the test module): a ROS domain id held by a
+Each test takes the ``domain`` fixture (``test/conftest.py``): a ROS domain id held by a
 :class:`~hadamard_contact_ros.experiment.domain.DomainLease` for the test's duration, so two copies of the
 suite running at once on this machine (other worktrees, CI) never see each other's nodes.
 """
@@ -13,23 +13,13 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
 from pathlib import Path
-
-import pytest
-
-from hadamard_contact_ros.experiment.domain import DomainLease
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
 PUBLISHER = str(ROOT / 'test' / 'helpers' / 'publisher.py')
 
 
-@pytest.fixture
-def domain() -> Iterator[int]:
-    """A ROS domain id of this test's own."""
-    with DomainLease() as lease:
-        yield lease.domain_id
 
 
 def ros_env(domain: int) -> dict[str, str]:

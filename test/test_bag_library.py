@@ -11,7 +11,6 @@ from pathlib import Path
 
 import pytest
 import yaml
-from nodes_util import domain  # noqa: F401 - fixture
 
 from hadamard_contact_ros.bag import (BagCorruptError, BagExistsError, BagNotFoundError, BagWriteError,
                                       BagWriter, NotABagError, UnknownStorageError, UnknownTypeError, bag_info,

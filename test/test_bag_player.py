@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 
 import pytest
-from nodes_util import PY, Proc, domain, recorder, ros_env  # noqa: F401 - fixture
+from nodes_util import PY, Proc, recorder, ros_env
 
 from hadamard_contact_ros.bag import BagWriter, read_messages, serialize
 

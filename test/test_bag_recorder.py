@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 from mcap.reader import make_reader
-from nodes_util import PUBLISHER, PY, Proc, domain, publish, recorder, ros_env  # noqa: F401 - fixture
+from nodes_util import PUBLISHER, PY, Proc, publish, recorder, ros_env
 
 from hadamard_contact_ros.bag import bag_info, read_messages, type_hash
 from hadamard_contact_ros.ros.qos import LOOP

@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import pytest
-from nodes_util import domain  # noqa: F401 - fixture
 
 from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.spec import from_mapping, param, specs

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
-from nodes_util import PY, Proc, domain, recorder, ros_env  # noqa: F401 - fixture
+from nodes_util import PY, Proc, recorder, ros_env
 
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.bag.reader import bag_info, read_messages
@@ -42,7 +42,7 @@ def _count(bag: Path) -> int:
         return 0
 
 
-def test_player_drives_a_fresh_controller_to_the_recorded_commands(tmp_path, domain):  # noqa: F811
+def test_player_drives_a_fresh_controller_to_the_recorded_commands(tmp_path, domain):
     shutil.copytree(DATA, tmp_path / 'data')
     recorded = _commands(tmp_path / 'data' / 'bag')
     assert len(recorded[T.MASTER_COMMAND]) == 100
