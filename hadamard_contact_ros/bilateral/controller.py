@@ -1,23 +1,11 @@
 """The modal bilateral controller (paper section II, Fig. 3) and the position-symmetric baselines (Fig. 2).
 
-Per control step, from the master and slave states at ``t_k``:
-
-1. modes: ``x_v = (1/2) H2 [x_m, x_s]`` (eq. (2)), the same for velocities;
-2. per mode a workspace DOB, ``F_dis_hat = Q(s)(F_v - J_vn s^2 x_v)`` (eq. (9)), and in the sum mode a
-   reaction force observer ``F_ext_hat`` (or the force sensors);
-3. acceleration references: difference mode PD (eq. (13), derivative on the measurement)
-   ``a_vd = Kp (x_vd_cmd - x_vd) - Kv v_vd``; sum mode virtual-mass force control (eq. (15))
-   ``a_vs = (F_vs_cmd - F_vs_res - Bv v_vs) / Mv`` with ``F_vs_res`` the modal reaction
-   ``F_ext = -(f_h + f_e)``;
-4. robust acceleration control ``F_v = J_vn a_ref + F_dis_hat`` (eq. (10)) and back to the devices with
-   ``F_ms = (1/2) H2^T F_v`` (eq. (4)); each device force saturates at ``force_limit``, and the observers are
-   fed the saturated (applied) force, so they do not wind up.
-
-Variants (``controller``): ``modal``; ``position_symmetric``, the traditional symmetric position servo with
-no sum-mode control at all (``F_vs = 0``); ``position_symmetric_dob``, the sum-mode DOB with ``a_vs = 0``.
-
-The state is explicit (:class:`ControllerState`) and every function works element-wise on floats (the node,
-one offline run) or arrays (a batch of scenarios).
+Per step, from the master and slave states at ``t_k``: modes ``x_v = (1/2) H2 [x_m, x_s]``; a DOB and an
+RFOB per mode; difference-mode PD ``a_vd = Kp (x_vd_cmd - x_vd) - Kv v_vd`` and sum-mode virtual-mass force
+control ``a_vs = (F_vs_cmd - F_vs_res - Bv v_vs) / Mv``; ``F_v = J_vn a_ref + F_dis_hat``, back to the
+devices with ``F = (1/2) H2^T F_v`` and saturated at ``force_limit``, the observers fed the applied force
+(docs/design.md, "Controller"). The state is explicit (:class:`ControllerState`) and every function works
+element-wise on floats (the node, one offline run) or arrays (a batch of scenarios).
 """
 
 from __future__ import annotations
@@ -25,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from hadamard_contact_ros.bilateral.params import ControllerParams
-from hadamard_contact_ros.core.elementwise import clip
+from hadamard_contact_ros.core.elementwise import Elementwise, clip
 from hadamard_contact_ros.core.hadamard import forces_from_modes2, forces_to_modes2, to_modes2
 from hadamard_contact_ros.core.observer import observer_update
 
@@ -34,46 +22,48 @@ from hadamard_contact_ros.core.observer import observer_update
 class ControllerState:
     """Observer states and the modal force applied over the previous period."""
 
-    z_dis_sum: object = 0.0
-    z_dis_diff: object = 0.0
-    z_ext_sum: object = 0.0
-    z_ext_diff: object = 0.0
-    applied_sum: object = 0.0
-    applied_diff: object = 0.0
+    z_dis_sum: Elementwise = 0.0
+    z_dis_diff: Elementwise = 0.0
+    z_ext_sum: Elementwise = 0.0
+    z_ext_diff: Elementwise = 0.0
+    applied_sum: Elementwise = 0.0
+    applied_diff: Elementwise = 0.0
 
 
 @dataclass
 class ControllerOutput:
     """Device forces for this period and the modal signals behind them (``f``-convention where noted)."""
 
-    force_master: object
-    force_slave: object
-    x_sum: object
-    x_diff: object
-    v_sum: object
-    v_diff: object
-    force_sum: object
+    force_master: Elementwise
+    force_slave: Elementwise
+    x_sum: Elementwise
+    x_diff: Elementwise
+    v_sum: Elementwise
+    v_diff: Elementwise
+    force_sum: Elementwise
     """Applied modal force F_vs = F_m + F_s after saturation [N]."""
-    force_diff: object
-    disturbance_sum: object
+    force_diff: Elementwise
+    disturbance_sum: Elementwise
     """DOB estimate F_dis_hat in the sum mode [N]."""
-    disturbance_diff: object
-    external_sum: object
+    disturbance_diff: Elementwise
+    external_sum: Elementwise
     """Estimated modal external force applied by the outside, ``f_h + f_e`` (``-F_ext_hat``) [N]."""
-    external_diff: object
+    external_diff: Elementwise
     """Estimated ``f_h - f_e`` [N]."""
-    accel_ref_sum: object
-    accel_ref_diff: object
-    saturated: object
+    accel_ref_sum: Elementwise
+    accel_ref_diff: Elementwise
+    saturated: Elementwise
     """True where a device force hit ``force_limit``."""
-    reference_sum: object = 0.0
+    reference_sum: Elementwise = 0.0
     """Modal force the control law asked for in the sum mode, before saturation [N] (``force_sum`` where
     nothing saturates; published on ``/bilateral/saturation``)."""
-    reference_diff: object = 0.0
+    reference_diff: Elementwise = 0.0
 
 
-def step(p: ControllerParams, s: ControllerState, x_m, v_m, x_s, v_s, sensed_master=None, sensed_slave=None,
-         applied_master=None, applied_slave=None) -> tuple[ControllerState, ControllerOutput]:
+def step(p: ControllerParams, s: ControllerState, x_m: Elementwise, v_m: Elementwise, x_s: Elementwise,
+         v_s: Elementwise, sensed_master: Elementwise = None, sensed_slave: Elementwise = None,
+         applied_master: Elementwise = None, applied_slave: Elementwise = None
+         ) -> tuple[ControllerState, ControllerOutput]:
     """One control step. ``sensed_*`` are the external forces from the force topics (``f``-convention),
     used when ``p.force_sensing == 'sensor'``. ``applied_*``, when given, are the forces the plants report
     they applied over the previous period (their JointState effort): the observers then use those instead
@@ -94,8 +84,8 @@ def step(p: ControllerParams, s: ControllerState, x_m, v_m, x_s, v_s, sensed_mas
     z_ed, ext_d = observer_update(s.z_ext_diff, prev_diff, v_vd, p.reaction_observer_cutoff, jn, ts,
                                   p.modal_nominal_damping)
     if p.force_sensing == 'sensor' and sensed_master is not None and sensed_slave is not None:
-        fs, fd = forces_to_modes2(sensed_master, sensed_slave)
-        reaction_sum = -fs
+        sensed_sum, _ = forces_to_modes2(sensed_master, sensed_slave)
+        reaction_sum = -sensed_sum
     else:
         reaction_sum = ext_s
 

@@ -1,4 +1,4 @@
-"""The operator: a hand impedance around a target motion (DESIGN.md section 1).
+"""The operator: a hand impedance around a target motion (docs/design.md, "Operator and wall").
 
 ``f_h = Kh (x_hd - x_m) + Bh (x_hd' - x_m')`` is the force the hand applies to the master along +x.
 Targets: a minimum-jerk push ``x_hd = A s(tau)``, ``s = 10 tau^3 - 15 tau^4 + 6 tau^5``, held and returned
@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 from hadamard_contact_ros.bilateral.params import OperatorParams
+from hadamard_contact_ros.core.elementwise import Elementwise
 
 
 def _min_jerk(t: float, t0: float, duration: float) -> tuple[float, float]:
@@ -41,7 +42,7 @@ def target(p: OperatorParams, t: float) -> tuple[float, float]:
     return 0.0, 0.0
 
 
-def hand_force(p: OperatorParams, t: float, x_m, v_m):
+def hand_force(p: OperatorParams, t: float, x_m: Elementwise, v_m: Elementwise) -> Elementwise:
     """``f_h`` [N] on the master at time ``t`` given its position and velocity."""
     xd, vd = target(p, t)
     return p.stiffness * (xd - x_m) + p.damping * (vd - v_m)

@@ -1,4 +1,5 @@
-"""Parameters of the bilateral system, Table I values and the default experiment (DESIGN.md section 1).
+"""Parameters of the bilateral system, Table I values and the default experiment (docs/design.md,
+"Bilateral system").
 
 Each dataclass is the parameter set of one node; the field names are the ROS parameter names and
 ``config/bilateral.yaml`` sets them per node. ``ts`` (the control period) and ``duration`` appear in
@@ -8,6 +9,7 @@ several nodes and are set once in the file's ``/**`` section.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.spec import param
@@ -17,7 +19,7 @@ FORCE_SENSING = ('rfob', 'sensor')
 PROFILES = ('minimum_jerk', 'step', 'sine', 'hold')
 
 
-def _ts() -> float:
+def _ts() -> Any:
     return param(0.001, 'control period Ts; every loop message is stamped k*Ts', unit='s', low=1e-5, high=0.1,
                  read_only=True)
 
