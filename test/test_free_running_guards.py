@@ -59,11 +59,18 @@ def _nodes_on_fake_clock(monkeypatch, ros_args, make: Callable[[], tuple] = _bil
 
     monkeypatch.setattr(rn.Node, '__init__', init_in_ctx)
     nodes = make()
+    # The test hands messages to the callbacks; each input topic has one publisher, as in a graph.
+    feeder = rclpy.create_node('test_feeder', context=ctx)
+    topics = {s.topic_name: s.msg_type for n in nodes for s in n.subscriptions}
+    for topic, msg_type in topics.items():
+        if not nodes[0].count_publishers(topic):
+            feeder.create_publisher(msg_type, topic, 10)
+    nodes = (*nodes, feeder)
     monkeypatch.setattr(rn.Node, '__init__', orig_init)
     plant = nodes[0]
     plant._ready_to_start = lambda: []
     plant._start_gate()
-    yield (*nodes, clock)
+    yield (*nodes[:-1], clock)
     for node in nodes:
         node.destroy_node()
     rclpy.shutdown(context=ctx)
@@ -155,15 +162,20 @@ def test_foot_watchdog_applies_zero_effort_after_the_timeout_and_resumes(free_fo
 
 
 def test_free_running_refuses_stamps_far_ahead(free_nodes):
+    """A command is for its step or the next few (max_lead_steps, 2): one stamped further ahead is refused
+    as future, one older than the held one as stale; one stamped a step ahead (the other plant's count) is
+    taken."""
     plant, operator, clock = free_nodes
+    assert plant.loop.value.max_lead_steps == 2
     clock.now += 0.002
     _feed(plant, T.MASTER_COMMAND, joint_state(0, [T.MASTER_JOINT], effort=[1.0]))
-    ahead = plant.step + int(round(1.0 / plant.ts)) + 1
-    _feed(plant, T.MASTER_COMMAND, joint_state(ahead, [T.MASTER_JOINT], effort=[99.0]))
-    assert plant._latest['command'] == (0, 1.0) and plant.rejects.counts['future'] == 1
-    # A command a little ahead (the other plant's clock) is taken.
-    _feed(plant, T.MASTER_COMMAND, joint_state(plant.step + 5, [T.MASTER_JOINT], effort=[2.0]))
-    assert plant._latest['command'] == (plant.step + 5, 2.0)
+    for ahead in (3, 5, 900, int(round(1.0 / plant.ts)) + 1):
+        _feed(plant, T.MASTER_COMMAND, joint_state(plant.step + ahead, [T.MASTER_JOINT], effort=[99.0]))
+    assert plant._latest['command'] == (0, 1.0) and plant.rejects.counts['future'] == 4
+    _feed(plant, T.MASTER_COMMAND, joint_state(plant.step + 1, [T.MASTER_JOINT], effort=[2.0]))
+    assert plant._latest['command'] == (plant.step + 1, 2.0)
+    _feed(plant, T.MASTER_COMMAND, joint_state(0, [T.MASTER_JOINT], effort=[3.0]))  # older than the held one
+    assert plant._latest['command'] == (plant.step + 1, 2.0) and plant.rejects.counts['stale'] == 1
 
     answers = []
     operator._publish_answer = lambda k, a: answers.append(k)
@@ -200,3 +212,26 @@ def test_lockstep_gives_up_at_step_zero_after_start_timeout(lockstep_nodes):
     clock.now += 20.1
     plant._watch()
     assert plant.done and plant.exit_code == 3 and plant.step == 0
+
+
+def test_a_command_stamped_far_ahead_neither_takes_over_nor_keeps_the_watchdog_quiet(free_nodes):
+    """One well-formed command 60 N stamped 900 steps ahead while the controller is silent: it is refused
+    (future, counted), never applied, and the watchdog, which judges the stamp of the command it applies,
+    trips after command_timeout as if nothing had come."""
+    plant, _, clock = free_nodes
+    period = plant.ts / 0.5
+    applied = []
+    for k in range(40):
+        clock.now += period
+        if k < 5:
+            _feed(plant, T.MASTER_COMMAND, joint_state(plant.step, [T.MASTER_JOINT], effort=[-60.0]))
+        if k == 6:
+            _feed(plant, T.MASTER_COMMAND, joint_state(plant.step + 900, [T.MASTER_JOINT], effort=[60.0]))
+        _feed(plant, T.MASTER_FORCE, wrench(plant.step, 0.0))
+        plant._free_tick()
+        applied.append(plant.applied)
+    assert 60.0 not in applied and plant.rejects.counts['future'] == 1
+    assert applied[:5] == [-60.0] * 5
+    # Held from step 4 (stamp 4): 20 steps of command_timeout later the safe value, to the end.
+    assert applied[24] == -60.0 and applied[25:] == [0.0] * 15
+    assert plant.watchdog_trips == 1

@@ -23,11 +23,13 @@ def test_barrier_verdicts_and_completion():
     assert b.offer('external', 3, -2.0) is Offer.ACCEPTED
     assert b.complete and b.missing() == []
     assert b.values() == {'command': 1.5, 'external': -2.0}
-    assert b.counts == {Offer.ACCEPTED: 2, Offer.DUPLICATE: 1, Offer.STALE: 1, Offer.FUTURE: 1, Offer.UNKNOWN: 1}
+    assert b.counts == {Offer.ACCEPTED: 2, Offer.DUPLICATE: 1, Offer.STALE: 1, Offer.FUTURE: 1, Offer.UNKNOWN: 1,
+                        Offer.EARLY: 0}
     b.advance()
     assert b.step == 4 and not b.complete and b.missing() == ['command', 'external'] and b.values() == {}
     assert b.offer('command', 3, 1.5) is Offer.STALE  # the step just passed is stale now
-    assert b.offer('external', 4, 0.0) is Offer.ACCEPTED
+    assert b.offer('external', 4, 0.0) is Offer.EARLY  # refused as future before: never this step's input
+    assert b.offer('command', 4, 0.0) is Offer.ACCEPTED
 
 
 def test_barrier_values_is_a_copy():
@@ -229,3 +231,17 @@ def test_stateless_any_order_with_duplicates_computes_each_step_once(data, steps
             published.setdefault(step, set()).add(a)
     assert sorted(k for k, _ in rec.calls) == list(range(steps))
     assert all(len(v) == 1 for v in published.values()) and sorted(published) == list(range(steps))
+
+
+def test_an_input_refused_as_future_is_not_taken_when_its_step_comes():
+    """A message stamped one step ahead is refused early; sent again once the plant is at its step, it is
+    refused again (never the step's input), while the other inputs of the step are taken."""
+    b = StepBarrier(['command', 'external'], step=3)
+    assert b.offer('external', 4, 99.0) is Offer.FUTURE
+    assert b.offer('command', 3, 1.0) is Offer.ACCEPTED and b.offer('external', 3, 2.0) is Offer.ACCEPTED
+    b.advance()
+    assert b.offer('external', 4, 99.0) is Offer.EARLY
+    assert b.offer('command', 4, 0.5) is Offer.ACCEPTED
+    assert not b.complete and b.missing() == ['external']
+    b.advance()  # the memory of step 4 goes with it
+    assert b.offer('external', 5, 1.0) is Offer.ACCEPTED

@@ -36,6 +36,11 @@ RESPONDERS = ('bilateral_controller', 'operator', 'environment')
 RECORDER = runner.RECORDER
 EXECUTABLES = {'master_plant': 'master_plant', 'slave_plant': 'slave_plant', 'operator': 'operator',
                'environment': 'environment', 'bilateral_controller': 'bilateral_controller'}
+EXPECTED_PUBLISHERS = tuple(f'{topic}={node}' for topic, node in (
+    (T.MASTER_STATE, 'master_plant'), (T.SLAVE_STATE, 'slave_plant'), (T.MASTER_FORCE, 'operator'),
+    (T.SLAVE_FORCE, 'environment'), (T.MASTER_COMMAND, 'bilateral_controller'),
+    (T.SLAVE_COMMAND, 'bilateral_controller')))
+"""Every loop input's one publisher (each node's ``expected_publishers``: a foreign one fails the run)."""
 
 
 def effective_params(config: Path, sets: list[str]) -> dict[str, Any]:
@@ -53,6 +58,7 @@ def effective_params(config: Path, sets: list[str]) -> dict[str, Any]:
         # plants count steps themselves. With use_sim_time each answering node would subscribe to /clock
         # (rclpy's TimeSource), one more delivery per node and step for nothing.
         sec['use_sim_time'] = False
+        sec.setdefault('expected_publishers', list(EXPECTED_PUBLISHERS))
         if node in PLANTS:
             sec.setdefault('min_subscribers', 3)  # controller, operator or environment, recorder
     return {name: {'ros__parameters': vals} for name, vals in sections.items()}

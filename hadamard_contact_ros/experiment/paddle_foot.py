@@ -82,7 +82,11 @@ def effective_sections(config: Path, sets: list[str]) -> dict[str, dict[str, Any
     sections[PLANT]['use_sim_time'] = False
     sections[PLANT].setdefault('min_subscribers', 2)  # the controller and the recorder
     sections[CONTROLLER]['use_sim_time'] = False  # it never reads the ROS clock (see bilateral.effective_params)
-    return {sec: {k: _typed(k, v) for k, v in vals.items()} for sec, vals in sections.items()}
+    typed = {sec: {k: _typed(k, v) for k, v in vals.items()} for sec, vals in sections.items()}
+    for sec in (PLANT, CONTROLLER):  # every loop input's one publisher: a foreign one fails the run
+        typed[sec].setdefault('expected_publishers', [f'{T.COMMAND}={CONTROLLER}'] + [
+            f'{t}={PLANT}' for t in (T.JOINT_STATES, T.CORNER_GAPS, T.CORNER_FORCES)])
+    return typed
 
 
 def graph_of(params_file: Path, bag: Path, storage: str, all_in_one: bool, executor: str) -> runner.Graph:

@@ -7,6 +7,9 @@ from dataclasses import dataclass
 from hadamard_contact_ros.params.spec import param
 
 TIMING = ('lockstep', 'free_running')
+EXPECTED_PUBLISHERS = ('TOPIC=NODE per loop input: the one node whose messages on TOPIC are taken; a publisher '
+                       'of any other node on it fails the node (exit 4). An input topic not listed is taken '
+                       'from the first publisher seen on it, and others are refused while they are there')
 
 
 @dataclass(frozen=True)
@@ -29,6 +32,11 @@ class LoopParams:
     command_timeout: float = param(0.05, 'free_running watchdog: when no command has arrived for this long '
                                    '(simulated time: wall time x real_time_factor), apply zero actuator force '
                                    'until a fresh one arrives; 0 = off', unit='s', low=0.0, high=1e6)
+    max_lead_steps: int = param(2, 'free_running: a command stamped more than this many steps after the '
+                                'plant\'s own step is refused as future (the plants start their first period '
+                                'at a common instant, so their step counts agree to within one)', low=0,
+                                high=1000, read_only=True)
+    expected_publishers: tuple = param((), EXPECTED_PUBLISHERS, read_only=True)
     start_timeout: float = param(60.0, 'wall time to wait for inputs and subscribers before step 0, '
                                  'and for the inputs of step 0 (exit code 3); 0 = wait forever', unit='s', low=0.0, high=1e6, read_only=True)
 
@@ -43,3 +51,11 @@ class ResponderParams:
                             low=0.0, high=1e6, read_only=True)
     answer_cache: int = param(64, 'answered steps kept for re-publishing on a re-sent input', low=1,
                               high=100000, read_only=True)
+    expected_publishers: tuple = param((), EXPECTED_PUBLISHERS, read_only=True)
+    replay: bool = param(False, 'lockstep answers to a replay of recorded inputs (ros2 bag play, bag_player), '
+                         'no plant waiting: each complete step is answered in step order, and a step that '
+                         'never completes is skipped and counted (missed_steps, named in the log) instead of '
+                         'stopping all answers after it', read_only=True)
+    replay_window: int = param(1, 'replay: a step still incomplete when a step this many later is complete is '
+                               'missed (1 for a replay in stamp order; more tolerates inputs reordered by as '
+                               'many steps)', low=1, high=100000, read_only=True)

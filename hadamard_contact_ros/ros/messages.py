@@ -59,6 +59,8 @@ def step_of(msg, ts_ns: int) -> int:
     k = step_of_stamp(msg.header.stamp, ts_ns)
     if k is None or k < 0:
         s = msg.header.stamp
+        if not 0 <= s.nanosec < 1_000_000_000:
+            raise Rejected(f'stamp sec={s.sec} nanosec={s.nanosec}: nanosec is not below 1e9')
         raise Rejected(f'stamp {s.sec}.{s.nanosec:09d} is not on the k*Ts grid (Ts = {ts_ns} ns)')
     return k
 

@@ -10,13 +10,17 @@ graph having started) it exits 3, naming the missing inputs.
 Optional pacing (``real_time_factor > 0``) sleeps to the wall clock.
 
 Free-running: a wall-clock timer steps the plant every ``Ts / real_time_factor`` (1 if 0) with the latest
-input of each kind (zero-order hold); inputs not stamped with the current step are counted as late, inputs
-stamped more than 1 s beyond the plant's step are refused. Watchdog: an input with a safe value (the
-actuator command: zero force) of which nothing has arrived for ``command_timeout`` (simulated seconds, i.e.
-``command_timeout / real_time_factor`` of wall time, as a hardware watchdog counts) is replaced by the safe
-value until a fresh one arrives; the trip and the recovery are logged and counted. (By arrival, not by
-stamp: free-running plants tick on their own timers, so a command's stamp, the step of the state the
-controller answered, is not the receiving plant's step.)
+input of each kind (zero-order hold); ticks without anything new are counted as late. An input is for the
+step it is stamped with or the next few: at step ``n`` a stamp ``k`` is taken if ``k <= n + max_lead_steps``
+and ``k`` is newer than the input held, else refused as ``future`` / ``stale``
+(:class:`~hadamard_contact_ros.lockstep.admission.FreeWindow`). Watchdog: an input with a safe value (the
+actuator command: zero force) whose held stamp is older than ``command_timeout``, ``(n - k) Ts`` in
+simulated seconds, is replaced by the safe value until a fresh one arrives (a command older than that is
+refused as ``stale``); the trip and the recovery are logged and counted.
+
+Every input topic is taken from one publisher (:mod:`hadamard_contact_ros.ros.input_guard`): messages
+that arrive while another is matched are refused (``foreign_publisher``); with ``expected_publishers`` set
+(an experiment), such a publisher stops the plant with exit code 4, naming it.
 
 Fault counters go to ``/diagnostics`` at 1 Hz and to the log when the run ends.
 
@@ -36,10 +40,12 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from hadamard_contact_ros.lockstep.admission import FreeWindow, Pin, Stamp, timeout_steps
 from hadamard_contact_ros.lockstep.barrier import Offer, StepBarrier
 from hadamard_contact_ros.lockstep.params import LoopParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.diagnostics import Diagnostics, summary
+from hadamard_contact_ros.ros.input_guard import EXIT_FOREIGN, PublisherGuard
 from hadamard_contact_ros.ros.messages import ClockWriter, Rejected, decoder, step_of
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.throttle import ThrottledLog
@@ -91,8 +97,9 @@ class SteppedPlantNode(Node):
         """Wall time (monotonic ns) at which each step was published, for the timing summary at the end."""
         self.watchdog_trips = 0
         self.watchdog_steps = 0
+        self.failed = False
         self._tripped: set[str] = set()
-        self._arrived: dict[str, float] = {}
+        self._windows: dict[str, FreeWindow] = {}
         self._fresh: set[str] = set()
         """Free-running: inputs that brought something new since the last tick."""
         self._latest: dict[str, tuple[int, Any]] = {}
@@ -109,6 +116,7 @@ class SteppedPlantNode(Node):
         self._clock_writer: ClockWriter | None = None
         for name, spec in inputs.items():
             self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP, raw=True)
+        self.guard = PublisherGuard(self, [s.topic for s in inputs.values()], lp.expected_publishers, self._fail)
         self._gate_timer = self.create_timer(0.02, self._start_gate, clock=self._steady)
         self._watch_timer = None
         self.diagnostics = Diagnostics(self, self.counters)
@@ -117,14 +125,18 @@ class SteppedPlantNode(Node):
         """Fault counters (``/diagnostics`` and the final log line)."""
         return {'step': self.step, 'rejected': self.rejects.counts['rejected'],
                 'future': self.rejects.counts['future'], 'stale': self.rejects.counts['stale'],
-                'late': self.late_inputs, 'watchdog_trips': self.watchdog_trips,
+                'foreign_publisher': self.rejects.counts['foreign_publisher'],
+                'unidentified_publisher': self.rejects.counts['unidentified_publisher'], 'late': self.late_inputs, 'watchdog_trips': self.watchdog_trips,
                 'watchdog_steps': self.watchdog_steps}
 
     def set_time_grid(self, ts: float, steps: int) -> None:
         """Subclasses call this once their model parameters are declared (before spinning)."""
         self.ts, self.ts_ns, self.steps = ts, int(round(ts * 1e9)), steps
         self._clock_writer = ClockWriter(self.ts_ns)
-        self._free_window = max(1, int(round(1.0 / ts)))
+        lp = self.loop.value
+        max_age = timeout_steps(lp.command_timeout, ts)
+        self._windows = {n: FreeWindow(lp.max_lead_steps, max_age if s.safe is not None else None)
+                         for n, s in self.inputs.items()}
 
     # -- to be provided by subclasses -------------------------------------------------------------
     def publish_state(self, k: int) -> None:
@@ -155,27 +167,38 @@ class SteppedPlantNode(Node):
             except Rejected as e:
                 self.rejects.warn('rejected', f'{spec.topic}: rejected message: {e}')
                 return
+            if self.guard.admit(spec.topic) is not Pin.ACCEPTED:
+                self.rejects.warn(*self.guard.refusal(spec.topic))
+                return
             self._on_input(name, k, value)
         return cb
 
+    def _fail(self, text: str) -> None:
+        """Stop with :data:`EXIT_FOREIGN` (a foreign publisher on an input the run names)."""
+        self.get_logger().error(text)
+        if not self.done:
+            self.exit_code = EXIT_FOREIGN
+        self.done = self.failed = True
+
     def _on_input(self, name: str, k: int, value: Any) -> None:
         if self.loop.value.timing == 'free_running':
-            if k > self.step + self._free_window:
-                # Free-running plants tick on their own timers, so a command stamped with the other plant's
-                # step may be a little ahead; more than 1 s ahead only comes from a wrong or rogue peer.
-                self.rejects.warn('future', f'{self.inputs[name].topic}: input for step {k} while at step '
-                                  f'{self.step}; refused (more than {self._free_window} steps ahead)')
-                return
-            prev = self._latest.get(name)
-            if prev is None or k >= prev[0]:
+            window = self._windows[name]
+            verdict = window.offer(self.step, k)
+            if verdict is Stamp.ACCEPTED:
                 self._latest[name] = (k, value)
                 self._fresh.add(name)
-            self._arrived[name] = time.monotonic()
+            elif verdict is not Stamp.DUPLICATE:
+                self.rejects.warn(verdict.value, f'{self.inputs[name].topic}: input for step {k} while at step '
+                                  f'{self.step}, holding step {window.held}; refused (taken: newer than the held one, '
+                                  f'at most {window.lead} ahead, at most {window.max_age} behind)')
             return
         if not self._started or self.done:
             return
         verdict = self.barrier.offer(name, k, value)
-        if verdict is Offer.FUTURE:
+        if verdict is Offer.EARLY:
+            self.rejects.warn('future', f'{self.inputs[name].topic}: input for step {k}, which came before '
+                              f'ahead of its step; refused (not from the graph: which one is genuine is unknown)')
+        elif verdict is Offer.FUTURE:
             self.rejects.warn('future', f'{self.inputs[name].topic}: input for step {k} while at step '
                               f'{self.step}; refused (a peer restarted or runs another experiment?)')
         elif verdict is Offer.STALE:
@@ -187,6 +210,9 @@ class SteppedPlantNode(Node):
     def _ready_to_start(self) -> list[str]:
         waiting = [f'a publisher on {s.topic}' for s in self.inputs.values()
                    if self.count_publishers(s.topic) < 1]
+        if not waiting:  # each input from its one publisher (a foreign one makes the guard stop the plant)
+            waiting = [f'{s.topic} from {self.guard.pins[s.topic].expected or "one publisher"}'
+                       for s in self.inputs.values() if self.guard.refresh(s.topic) is not Pin.ACCEPTED]
         need = self.loop.value.min_subscribers
         have = self.count_subscribers(self.state_topic)
         if have < need:
@@ -321,9 +347,8 @@ class SteppedPlantNode(Node):
     def _watchdog(self, name: str, spec: Input, latest: tuple[int, Any] | None, timeout: float,
                   values: dict[str, Any]) -> None:
         """Replace a too-old input by its safe value (free-running); log the trip and the recovery."""
-        rtf = self.loop.value.real_time_factor or 1.0
-        age = (time.monotonic() - self._arrived.get(name, self._wall0)) * rtf  # in simulated seconds
-        if age > timeout:
+        age = self._windows[name].age_steps(self.step) * self.ts  # simulated seconds since the held stamp
+        if age > timeout + 1e-12:
             values[name] = spec.safe
             self.watchdog_steps += 1
             if name not in self._tripped:

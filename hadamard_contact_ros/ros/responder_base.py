@@ -9,7 +9,11 @@ Bad input is refused before it touches any state (:mod:`hadamard_contact_ros.ros
 names, finiteness, off-grid stamps), and so are stamps outside the run (``>= duration``) or, in lockstep,
 for a step other than the next one once the node has answered (stateless responders are ``sequential``);
 each refusal is counted by reason and logged at most once per second. The counters go to ``/diagnostics``
-at 1 Hz and to the log when the node is stopped.
+at 1 Hz and to the log when the node is stopped. Every input topic is taken from one publisher
+(:mod:`hadamard_contact_ros.ros.input_guard`; exit code 4 on a foreign one where the run names it).
+
+``replay`` (lockstep, recorded inputs played back with no plant waiting): each complete step is answered
+in step order; a step that never completes is skipped, counted (``missed_steps``) and named in the log.
 """
 
 from __future__ import annotations
@@ -19,10 +23,12 @@ from typing import Any
 
 from rclpy.node import Node
 
+from hadamard_contact_ros.lockstep.admission import Pin
 from hadamard_contact_ros.lockstep.barrier import Offer, Responder
 from hadamard_contact_ros.lockstep.params import ResponderParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.diagnostics import Diagnostics, summary
+from hadamard_contact_ros.ros.input_guard import EXIT_FOREIGN, PublisherGuard
 from hadamard_contact_ros.ros.messages import Rejected
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.plant_base import Input
@@ -38,6 +44,8 @@ class ResponderNode(Node):
         self.rejects = ThrottledLog(self.get_logger())
         self.late_inputs = 0
         self.responder: Responder | None = None
+        self.exit_code = 0
+        self.failed = False
 
     def start_responding(self, ts: float, inputs: dict[str, Input], compute: Callable[[int, Mapping[str, Any]], Any],
                          publish: Callable[[int, Any], None], *, stateful: bool,
@@ -59,10 +67,14 @@ class ResponderNode(Node):
         if last_step is not None:
             last = last_step if last is None else min(last, last_step)
         self.last_step = last
+        replay = tp.replay and tp.timing == 'lockstep'
         self.responder = Responder(inputs, compute, stateful=stateful, cache=tp.answer_cache, last_step=last,
-                                   sequential=True)
+                                   sequential=True, replay_window=tp.replay_window if replay else None)
+        self.guard = PublisherGuard(self, [s.topic for s in inputs.values()], tp.expected_publishers, self._fail)
+        # A replay has no plant to re-send what a full reader queue would drop: the reader keeps everything.
+        profile = qos.LOOP if not replay else qos.RECORDER
         for name, spec in inputs.items():
-            self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP, raw=True)
+            self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), profile, raw=True)
         self.diagnostics = Diagnostics(self, self.counters)
 
     def counters(self) -> dict[str, int]:
@@ -70,11 +82,25 @@ class ResponderNode(Node):
         r = self.responder
         return {'answered': r.answered if r is not None else 0, 'rejected': self.rejects.counts['rejected'],
                 'future': self.rejects.counts['future'], 'stale': self.rejects.counts['stale'],
-                'late': self.late_inputs}
+                'foreign_publisher': self.rejects.counts['foreign_publisher'],
+                'unidentified_publisher': self.rejects.counts['unidentified_publisher'], 'late': self.late_inputs,
+                'missed_steps': r.gaps.count if r is not None else 0}
 
     def close(self) -> None:
-        """Called by the runtime before the process exits: log the fault counters once."""
+        """Called by the runtime before the process exits: answer what a replay still holds, log the fault
+        counters once (and the steps a replay missed)."""
+        r = self.responder
+        if r is not None and r.replay_window is not None:
+            for step, answer in r.drain(flush=True):
+                self._publish_answer(step, answer)
+            self.get_logger().info(f'replay: answered {r.answered} steps (up to step {r.next_step - 1}); '
+                                   f'missed {r.gaps.count}: {r.gaps.text()}')
         self.get_logger().info(f'fault counters: {summary(self.counters())}')
+
+    def _fail(self, text: str) -> None:
+        """Stop with :data:`EXIT_FOREIGN` (a foreign publisher on an input the run names)."""
+        self.get_logger().error(text)
+        self.exit_code, self.failed = EXIT_FOREIGN, True
 
     def _make_cb(self, name: str, spec: Input):
         free = self.timing.value.timing == 'free_running'
@@ -86,9 +112,13 @@ class ResponderNode(Node):
             except Rejected as e:
                 self.rejects.warn('rejected', f'{spec.topic}: rejected message: {e}')
                 return
+            if self.guard.admit(spec.topic) is not Pin.ACCEPTED:
+                self.rejects.warn(*self.guard.refusal(spec.topic))
+                return
             if free:
                 self._free(name, k, value)
                 return
+            missed = self.responder.gaps.count
             verdict, answers = self.responder.offer(name, k, value)
             if verdict is Offer.FUTURE and self.last_step is not None and k > self.last_step:
                 self.rejects.warn('future', f'{spec.topic}: input for step {k}, beyond the run (last step '
@@ -100,6 +130,9 @@ class ResponderNode(Node):
             elif verdict is Offer.STALE:
                 self.rejects.warn('stale', f'{spec.topic}: input for step {k}, already passed (next step '
                                   f'{self.responder.next_step}); dropped')
+            if self.responder.gaps.count != missed:
+                self.rejects.warn('missed', f'replay: steps never complete, skipped: '
+                                  f'{self.responder.gaps.text()}')
             for step, answer in answers:
                 self._publish_answer(step, answer)
         return cb

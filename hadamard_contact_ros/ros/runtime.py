@@ -102,7 +102,7 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
     finishing = [n for n in nodes if hasattr(n, 'done')]
     try:
         while rclpy.ok():
-            if finishing and all(n.done for n in finishing):
+            if finishing and all(n.done for n in finishing) or any(getattr(n, 'failed', False) for n in nodes):
                 break
             if latch is not None and latch.count:
                 _drain(executor, nodes, latch, drain_timeout)

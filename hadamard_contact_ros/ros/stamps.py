@@ -23,7 +23,10 @@ def set_stamp(stamp: Time, k: int, ts_ns: int) -> None:
 
 
 def step_of_stamp(stamp: Time, ts_ns: int) -> int | None:
-    """The step a stamp belongs to, or None if it is not on the grid (off by more than 1 % of Ts)."""
+    """The step a stamp belongs to, or None if it is not a valid stamp (``builtin_interfaces/Time`` keeps
+    ``0 <= nanosec < 1e9``) or not on the grid (off by more than 1 % of Ts)."""
+    if not 0 <= stamp.nanosec < 1_000_000_000:
+        return None
     ns = stamp.sec * 1_000_000_000 + stamp.nanosec
     k, rem = divmod(ns + ts_ns // 2, ts_ns)
     if abs(rem - ts_ns // 2) > ts_ns // 100:

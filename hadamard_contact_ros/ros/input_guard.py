@@ -1,0 +1,83 @@
+"""One publisher per loop input topic, from what the middleware's graph shows (no SROS2 here).
+
+rclpy 7.1 does not hand a raw subscription the writer of a sample: its ``MessageInfo`` holds the source
+and reception timestamps and sequence numbers but no ``publisher_gid``, and the EventsExecutor does not
+call two-argument callbacks. What DDS does give is discovery: a sample reaches a reader only from a writer
+matched to it, and every matched writer is in the graph (``get_publishers_info_by_topic``: its node's name
+and its endpoint GID). So the guard pins one publisher per input topic (:class:`PublisherPin`: the node
+the run names in ``expected_publishers``, else the first one seen) and a message is taken only while the
+pinned publisher is the only one on its topic. The publisher count is read on every message (about 9 us)
+and the list of publishers whenever the count changes, and once a second.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from hadamard_contact_ros.lockstep.admission import Endpoint, Pin, PublisherPin, expected_of, qualified
+from hadamard_contact_ros.params.errors import ParameterError
+
+EXIT_FOREIGN = 4
+"""Exit code of a node that found a publisher other than the one its run names on an input topic."""
+
+
+class PublisherGuard:
+    """The :class:`PublisherPin` of each input topic of ``node``, fed from the graph."""
+
+    def __init__(self, node: Node, topics: Iterable[str], expected: Iterable[str],
+                 on_failure: Callable[[str], None]) -> None:
+        """``on_failure(text)`` is called once when :meth:`failure` first has something to say."""
+        try:
+            names = expected_of(expected)
+        except ValueError as e:
+            raise ParameterError(f'expected_publishers: {e}') from None
+        self._node = node
+        self._on_failure = on_failure
+        self.failed = False
+        self.pins = {t: PublisherPin(t, names.get(t)) for t in topics}
+        self._count = {t: -1 for t in self.pins}
+        self.verdict = {t: Pin.WAITING for t in self.pins}
+        self._timer = node.create_timer(1.0, self.refresh_all, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def admit(self, topic: str) -> Pin:
+        """Whether a message that just arrived on ``topic`` is taken (see the module doc)."""
+        n = self._node.count_publishers(topic)
+        if n != self._count[topic] or self.verdict[topic] is not Pin.ACCEPTED:
+            self.refresh(topic)
+        return self.verdict[topic]
+
+    def refresh(self, topic: str) -> Pin:
+        infos = self._node.get_publishers_info_by_topic(topic)
+        self._count[topic] = len(infos)
+        eps = [Endpoint(qualified(i.node_name, i.node_namespace), bytes(i.endpoint_gid)) for i in infos]
+        verdict = self.verdict[topic] = self.pins[topic].update(eps)
+        if verdict is Pin.FOREIGN and not self.failed:
+            text = self.failure()
+            if text is not None:
+                self.failed = True
+                self._on_failure(text)
+        return verdict
+
+    def refresh_all(self) -> None:
+        for topic in self.pins:
+            self.refresh(topic)
+
+    def failure(self) -> str | None:
+        """``FAILED: ...`` naming the foreign node, when a topic whose publisher the run names has another."""
+        for topic, pin in self.pins.items():
+            if pin.expected is not None and self.verdict[topic] is Pin.FOREIGN:
+                return (f'FAILED: foreign publisher {pin.foreign_names()} on {topic} (the run names '
+                        f'{pin.expected}); its messages cannot be told from the graph\'s, so none are taken')
+        return None
+
+    def refusal(self, topic: str) -> tuple[str, str]:
+        """(counter, log text) for a message refused on ``topic``."""
+        pin = self.pins[topic]
+        if self.verdict[topic] is Pin.FOREIGN:
+            return 'foreign_publisher', (f'{topic}: refused while {pin.foreign_names()} also publishes on it '
+                                         f'(taking {pin.pinned.node if pin.pinned else pin.expected} only)')
+        want = pin.expected or 'a single publisher'
+        return 'unidentified_publisher', f'{topic}: refused, its publisher is not yet identified as {want}'
