@@ -183,77 +183,39 @@ def rogue_message(topic: str, kind: str, k_now: int, steps: int):
     return m
 
 
-def test_rogue_publisher_changes_nothing_and_is_counted(tmp_path):
+def test_rogue_publisher_fails_the_run_naming_it(tmp_path):
     """A node in the run's domain publishes malformed messages, and well-formed ones stamped for steps
-    that are not the current one, on every input topic of every loop node while a lockstep run goes. The
-    graph's own messages still equal ``simulate``; every rogue message is refused and counted."""
+    that are not the current one, on every input topic of every loop node while a lockstep run goes. A
+    sample does not say which writer sent it, so the loop nodes take no message of a topic that has a
+    publisher other than the one the run names: they stop with exit 4 naming the rogue, and the runner
+    exits 1 naming the node (docs/reliability.md, one publisher per input topic)."""
     out = tmp_path / 'rogue'
-    steps = 5000  # long enough that the rogue's publishers match and act while the run goes, however fast
     p = start_experiment(RUNNER, '--duration', '5.0', '--real-time-factor', '1.0', '--out', str(out))
     client = None
-    sent = {t: {} for t in SUBSCRIBERS}
-    diagnostics = {}
     try:
         wait_started(out, p)
         client = DomainClient(domain_of(out, p), 'rogue')
-        from diagnostic_msgs.msg import DiagnosticArray
-
-        def on_diag(msg):
-            for s in msg.status:
-                diagnostics[s.name] = {kv.key: kv.value for kv in s.values}
-
-        client.node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
         pubs = {t: client.node.create_publisher(WrenchStamped if t in FORCE_TOPICS else JointState, t, qos.LOOP)
                 for t in SUBSCRIBERS}
         wait_for(lambda: client.spin(0.05) or client.step > 200, 60, 'the run to pass step 200', p)
-        wait_for(lambda: all(pub.get_subscription_count() >= SUBSCRIBERS[t] for t, pub in pubs.items()), 30,
-                 'the rogue publishers to match')
-        rounds = 0
-        while client.step < steps - 600 and rounds < 8 and p.poll() is None:
+        while p.poll() is None:
             for topic, pub in pubs.items():
-                for kind, counter in (WRENCH_KINDS if topic in FORCE_TOPICS else KINDS):
-                    pub.publish(rogue_message(topic, kind, client.step, steps))
-                    sent[topic][counter] = sent[topic].get(counter, 0) + 1
-            rounds += 1
+                for kind, _ in (WRENCH_KINDS if topic in FORCE_TOPICS else KINDS):
+                    pub.publish(rogue_message(topic, kind, client.step, 5000))
             client.spin(0.1)
-        assert rounds >= 3, 'the run ended before the rogue could act'
-        for pub in pubs.values():
-            pub.wait_for_all_acked()
         stdout, stderr = p.communicate(timeout=120)
-        client.spin(0.2)
     finally:
         if client is not None:
             client.close()
         stop_runner(p)
-    assert p.returncode == 0, stdout + stderr
+    assert p.returncode == 1, stdout + stderr
+    assert 'FAILED' in stderr and '(exit code 4)' in stderr, stderr
+    failed = [n for n in SUBSCRIBER_NODES if 'FAILED: foreign publisher /rogue (gid'
+              in read_text(out / 'logs' / f'{n}.log')]
+    assert failed and any(n in stderr for n in failed), (failed, stderr)
 
-    # 1. The loop's own messages equal simulate.
-    run = run_from_bag(out / 'bag', accept=lambda topic, msg: msg.header.frame_id != ROGUE)
-    assert_equals_simulate(run, simulate(load_config(out / 'params.yaml')))
 
-    # 2. Every rogue message was refused by every node that reads the topic, and counted by reason.
-    counters = {n: fault_counters(out / 'logs' / f'{n}.log') for n in
-                ('master_plant', 'slave_plant', 'bilateral_controller', 'operator', 'environment')}
-    reads = {'master_plant': [T.MASTER_COMMAND, T.MASTER_FORCE], 'slave_plant': [T.SLAVE_COMMAND, T.SLAVE_FORCE],
-             'bilateral_controller': [T.MASTER_STATE, T.SLAVE_STATE], 'operator': [T.MASTER_STATE],
-             'environment': [T.SLAVE_STATE]}
-    total = 0
-    for node, topics in reads.items():
-        c = counters[node]
-        expect = {k: sum(sent[t].get(k, 0) for t in topics) for k in ('rejected', 'future', 'stale')}
-        assert c.get('rejected', 0) == expect['rejected'], (node, c, expect)
-        # A well-formed message for another step is refused either as 'future' or, if the run got there
-        # first (a paced run catching up after a slow moment), as 'stale': never taken.
-        assert c.get('future', 0) + c.get('stale', 0) == expect['future'] + expect['stale'], (node, c, expect)
-        assert c.get('future', 0) > 0 and c.get('stale', 0) > 0, (node, c)
-        total += sum(expect.values())
-    assert total >= 3 * (len(KINDS) * 4 + len(WRENCH_KINDS) * 2)
-    (out / 'rogue.json').write_text(json.dumps({'sent': sent, 'counters': counters}, indent=1))
-    # 3. The same counters went out on /diagnostics (1 Hz), the standard diagnostic_msgs type.
-    assert {'master_plant', 'bilateral_controller'} <= set(diagnostics), diagnostics
-    assert int(diagnostics['bilateral_controller']['rejected']) > 0
-    print(f'\nrogue: {sum(sum(v.values()) for v in sent.values())} messages sent, {total} refusals counted '
-          f'by 5 nodes: {counters}')
+SUBSCRIBER_NODES = ('master_plant', 'slave_plant', 'bilateral_controller', 'operator', 'environment')
 
 
 # --- a paused controller ----------------------------------------------------------------------------------

@@ -65,6 +65,10 @@ def timeout_steps(command_timeout: float, ts: float) -> int | None:
     return None if command_timeout <= 0.0 else int(command_timeout / ts + 1e-9)
 
 
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
+"""The node name the ROS graph gives an endpoint before its node's description has arrived."""
+
+
 @dataclass(frozen=True)
 class Endpoint:
     """A publisher on a topic as the graph shows it: fully qualified node name and endpoint GID."""
@@ -110,7 +114,13 @@ class PublisherPin:
     foreign: tuple[Endpoint, ...] = field(default=())
 
     def update(self, publishers: Sequence[Endpoint]) -> Pin:
-        """The topic's publishers now -> whether its messages are taken."""
+        """The topic's publishers now -> whether its messages are taken.
+
+        With a name to check, a publisher whose node the graph does not know yet (its node's description
+        arrives apart from its endpoint's) is neither taken nor called foreign: WAITING until it is known."""
+        if self.expected is not None and any(UNKNOWN_NODE in p.node for p in publishers):
+            self.foreign = ()
+            return Pin.WAITING
         if self.pinned is not None and self.expected is not None and self.pinned not in publishers:
             # The expected node restarted (a new GID under the same name): pin it again by name.
             named = [p for p in publishers if p.node == self.expected]
@@ -131,7 +141,8 @@ class PublisherPin:
         return Pin.ACCEPTED
 
     def foreign_names(self) -> str:
-        return ', '.join(sorted({p.node for p in self.foreign})) or 'none'
+        """The foreign publishers' nodes, each with the start of its GID (two nodes may share a name)."""
+        return ', '.join(sorted(f'{p.node} (gid {p.gid[:8].hex()})' for p in self.foreign)) or 'none'
 
 
 class Gaps:

@@ -152,8 +152,7 @@ class Responder(Generic[A]):
         got[name] = value
         if len(got) == len(self.inputs):
             self._complete.add(step)
-        last = self.last_step is not None and step == self.last_step - 1 and step in self._complete
-        return self._count(Offer.ACCEPTED), self.drain(flush=last)
+        return self._count(Offer.ACCEPTED), self.drain()
 
     def drain(self, flush: bool = False) -> list[tuple[int, A]]:
         """Replay: answer the complete steps that are due, in step order, skipping (and keeping in

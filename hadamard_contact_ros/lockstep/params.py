@@ -55,7 +55,8 @@ class ResponderParams:
     replay: bool = param(False, 'lockstep answers to a replay of recorded inputs (ros2 bag play, bag_player), '
                          'no plant waiting: each complete step is answered in step order, and a step that '
                          'never completes is skipped and counted (missed_steps, named in the log) instead of '
-                         'stopping all answers after it', read_only=True)
+                         'stopping all answers after it; each input is taken from the first publisher seen '
+                         '(the player), whatever expected_publishers says', read_only=True)
     replay_window: int = param(1, 'replay: a step still incomplete when a step this many later is complete is '
                                'missed (1 for a replay in stamp order; more tolerates inputs reordered by as '
                                'many steps)', low=1, high=100000, read_only=True)

@@ -70,7 +70,9 @@ class ResponderNode(Node):
         replay = tp.replay and tp.timing == 'lockstep'
         self.responder = Responder(inputs, compute, stateful=stateful, cache=tp.answer_cache, last_step=last,
                                    sequential=True, replay_window=tp.replay_window if replay else None)
-        self.guard = PublisherGuard(self, [s.topic for s in inputs.values()], tp.expected_publishers, self._fail)
+        # A replay's inputs come from a player, not from the nodes a run's params file names.
+        expected = () if replay else tp.expected_publishers
+        self.guard = PublisherGuard(self, [s.topic for s in inputs.values()], expected, self._fail)
         # A replay has no plant to re-send what a full reader queue would drop: the reader keeps everything.
         profile = qos.LOOP if not replay else qos.RECORDER
         for name, spec in inputs.items():

@@ -1,9 +1,11 @@
 """A test publisher process: N JointState messages on each of some topics as fast as possible, or at a rate.
 
     python test/helpers/publisher.py --topics /a /b --count 5000 [--rate 1000] [--wait-subscribers 1]
+        [--node-name test_publisher] [--joint x] [--first 0]
 
 It waits until every topic has ``--wait-subscribers`` matched subscriptions, publishes ``--count``
-messages per topic (``velocity[0]`` = index, stamp = index ms, so a receiver can check order and gaps),
+messages per topic (``velocity[0]`` = index, stamp = ``first`` + index ms, so a receiver can check order
+and gaps; joint name ``--joint``),
 waits until the reliable samples are acknowledged, prints ``published N`` and exits 0. QoS: the loop's
 (reliable, keep-last 1000). With ``--clock`` it is also the sim clock (``/clock`` = stamp). Exit 3 if the
 subscribers do not show up within ``--timeout``.
@@ -32,9 +34,12 @@ def main() -> int:
     ap.add_argument('--wait-on', nargs='*', help='topics whose subscribers to wait for (default: all)')
     ap.add_argument('--timeout', type=float, default=20.0)
     ap.add_argument('--clock', action='store_true', help='publish /clock = index ms before each message')
+    ap.add_argument('--node-name', default='test_publisher')
+    ap.add_argument('--joint', default='x')
+    ap.add_argument('--first', type=int, default=0, help='stamp of the first message, in ms')
     a = ap.parse_args()
     rclpy.init()
-    node = rclpy.create_node('test_publisher')
+    node = rclpy.create_node(a.node_name)
     pubs = [node.create_publisher(JointState, t, LOOP) for t in a.topics]
     clock_pub = node.create_publisher(Clock, '/clock', CLOCK) if a.clock else None
     end = time.monotonic() + a.timeout
@@ -46,7 +51,7 @@ def main() -> int:
         time.sleep(0.01)
     time.sleep(0.2)  # let the other side finish matching too (both ends see the match independently)
     msg = JointState()
-    msg.name = ['x']
+    msg.name = [a.joint]
     msg.position = [0.0]
     msg.effort = [0.0]
     period = 1.0 / a.rate if a.rate > 0 else 0.0
@@ -57,7 +62,8 @@ def main() -> int:
             delay = start + i * period - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-        msg.header.stamp.sec, msg.header.stamp.nanosec = i // 1000, (i % 1000) * 1_000_000
+        j = a.first + i
+        msg.header.stamp.sec, msg.header.stamp.nanosec = j // 1000, (j % 1000) * 1_000_000
         if clock_pub is not None:
             clock_pub.publish(Clock(clock=msg.header.stamp))
         msg.velocity = [float(i)]

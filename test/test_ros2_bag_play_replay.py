@@ -1,0 +1,119 @@
+"""A replay as ``ros2 bag play`` does it, into a fresh ``bilateral_controller`` started by hand with the
+run's ``params.yaml`` and ``replay:=true``: the recorded commands come back, whatever the pacing, and a
+dropped message costs only the step it fed, which the controller names.
+
+The bag is recorded here by a short lockstep run in which the operator pushes from the start (so the
+commands are not zero). The player (``test/helpers/bag_play.py``) publishes in bag-time order with the
+recorded QoS and rosbag2's depth, waits for discovery only, never for an answer. Where the bag time is the
+recorder's receipt time (the newest ``/clock`` tick it had seen), a state of step ``k+1`` can come before
+the other state of step ``k`` (the shipped ``test/data/bilateral_0.1s``: taken in its order, a controller
+that refuses a step ahead of the next one, as in a run, answers 38 steps and refuses the other 125
+states); the replay answers every complete step.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from nodes_util import PY, ROOT, Proc, domain, recorder, ros_env  # noqa: F401 - fixture
+
+from hadamard_contact_ros.bag.errors import BagError
+from hadamard_contact_ros.bag.reader import bag_info, read_messages
+from hadamard_contact_ros.bilateral import topics as T
+
+pytestmark = pytest.mark.graph
+PLAY = str(ROOT / 'test' / 'helpers' / 'bag_play.py')
+TS_NS = 1_000_000
+
+
+def _commands(bag: Path) -> dict[str, dict[int, float]]:
+    out: dict[str, dict[int, float]] = {T.MASTER_COMMAND: {}, T.SLAVE_COMMAND: {}}
+    for topic, _, _, msg in read_messages(bag, list(out)):
+        k = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) // TS_NS
+        assert k not in out[topic], (topic, k)  # each step answered once
+        out[topic][k] = float(msg.effort[0])
+    return out
+
+
+def _count(bag: Path) -> int:
+    try:
+        return bag_info(bag).message_count
+    except BagError:  # read during a flush
+        return 0
+
+
+@pytest.fixture(scope='module')
+def recorded(tmp_path_factory) -> Path:
+    """A run of 0.2 s whose operator pushes from t = 0 (its bag and params.yaml)."""
+    out = tmp_path_factory.mktemp('run') / 'modal'
+    r = subprocess.run([PY, '-m', 'hadamard_contact_ros.experiment.bilateral', '--duration', '0.2', '--out', str(out),
+                        '--set', 'operator.push_start=0.0', '--set', 'operator.push_duration=0.1'],
+                       cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return out
+
+
+def _replay(run: Path, tmp_path: Path, domain: int, expect: int, *play_args: str) -> tuple[dict, list[str]]:
+    """Play the run's states into a fresh controller (replay mode); returns the commands it sent (as a
+    bag_recorder recorded them) and the controller's log."""
+    env = ros_env(domain)
+    ctrl = Proc([PY, '-m', 'hadamard_contact_ros.nodes.bilateral_controller', '--ros-args', '--params-file',
+                 str(run / 'params.yaml'), '-p', 'replay:=true'], env)
+    rec = recorder(tmp_path, 'replay', domain, f"topics:=['{T.MASTER_COMMAND}', '{T.SLAVE_COMMAND}']",
+                   f"wait_for_topics:=['{T.MASTER_COMMAND}', '{T.SLAVE_COMMAND}']")
+    play = None
+    try:
+        rec.wait_line('recording ', timeout=120)
+        play = Proc([PY, PLAY, str(run / 'bag'), '--topics', T.MASTER_STATE, T.SLAVE_STATE, *play_args], env)
+        assert play.p.wait(300) == 0, play.err
+        # The player never waits for answers: wait (a generous guard, not a timing assertion) until the
+        # recorder has what the controller answers, then stop.
+        deadline = time.monotonic() + 120
+        while ctrl.p.poll() is None and time.monotonic() < deadline and _count(tmp_path / 'replay') < expect:
+            time.sleep(0.2)
+    finally:
+        if play is not None:
+            play.stop()
+        ctrl_code = ctrl.stop()
+        rec_code = rec.stop()
+    assert ctrl_code == 0 and rec_code == 0, (ctrl.err[-5:], rec.err[-5:])
+    return _commands(tmp_path / 'replay'), ctrl.err
+
+
+def _counters(log: list[str]) -> dict[str, int]:
+    line = next(x for x in reversed(log) if 'fault counters:' in x)
+    return {k: int(v) for k, v in re.findall(r'(\w+)=(\d+)', line.split('fault counters:', 1)[1])}
+
+
+@pytest.mark.parametrize('rate', ['1', '5'])
+def test_replay_in_bag_time_order_gives_back_every_recorded_command(recorded, tmp_path, domain, rate):  # noqa: F811
+    want = _commands(recorded / 'bag')
+    assert len(want[T.MASTER_COMMAND]) == len(want[T.SLAVE_COMMAND]) == 200
+    assert max(abs(v) for v in want[T.MASTER_COMMAND].values()) > 1.0  # the operator pushed
+    replayed, log = _replay(recorded, tmp_path, domain, 400, '--rate', rate)
+    for topic, steps in want.items():
+        assert sorted(replayed[topic]) == sorted(steps), topic
+        assert max(abs(replayed[topic][k] - v) for k, v in steps.items()) <= 1e-9, topic
+    c = _counters(log)
+    assert c.get('answered') == 200 and c.get('missed_steps', 0) == 0, c
+    assert any('replay: answered 200 steps' in x and 'missed 0: none' in x for x in log), log[-5:]
+
+
+def test_a_dropped_message_costs_the_step_it_fed_and_is_named(recorded, tmp_path, domain):  # noqa: F811
+    """The slave state of step 37 is left out: step 37 is never answered and the controller names it;
+    every other step is answered, those before 37 exactly as recorded. (The later steps are answered from
+    an observer state that never saw step 37, so they differ from the recorded ones a little.)"""
+    want = _commands(recorded / 'bag')
+    replayed, log = _replay(recorded, tmp_path, domain, 398, '--rate', '1', '--drop', f'{T.SLAVE_STATE}:37')
+    for topic, steps in want.items():
+        assert sorted(replayed[topic]) == [k for k in sorted(steps) if k != 37], topic
+        assert max(abs(replayed[topic][k] - steps[k]) for k in range(37)) <= 1e-9, topic
+        after = max(abs(replayed[topic][k] - steps[k]) for k in range(38, 200))
+        print(f'\n{topic}: largest difference after the gap {after:.3g} N')
+    c = _counters(log)
+    assert c.get('answered') == 199 and c.get('missed_steps') == 1, c
+    assert any('replay: answered 199 steps' in x and 'missed 1: 37' in x for x in log), log[-5:]
