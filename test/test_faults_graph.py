@@ -195,9 +195,9 @@ def test_rogue_publisher_fails_the_run_naming_it(tmp_path):
     try:
         wait_started(out, p)
         client = DomainClient(domain_of(out, p), 'rogue')
+        wait_for(lambda: client.spin(0.05) or client.step > 200, 60, 'the run to pass step 200', p)
         pubs = {t: client.node.create_publisher(WrenchStamped if t in FORCE_TOPICS else JointState, t, qos.LOOP)
                 for t in SUBSCRIBERS}
-        wait_for(lambda: client.spin(0.05) or client.step > 200, 60, 'the run to pass step 200', p)
         while p.poll() is None:
             for topic, pub in pubs.items():
                 for kind, _ in (WRENCH_KINDS if topic in FORCE_TOPICS else KINDS):

@@ -126,8 +126,8 @@ class SteppedPlantNode(Node):
         return {'step': self.step, 'rejected': self.rejects.counts['rejected'],
                 'future': self.rejects.counts['future'], 'stale': self.rejects.counts['stale'],
                 'foreign_publisher': self.rejects.counts['foreign_publisher'],
-                'unidentified_publisher': self.rejects.counts['unidentified_publisher'], 'late': self.late_inputs, 'watchdog_trips': self.watchdog_trips,
-                'watchdog_steps': self.watchdog_steps}
+                'unidentified_publisher': self.rejects.counts['unidentified_publisher'], 'late': self.late_inputs,
+                'watchdog_trips': self.watchdog_trips, 'watchdog_steps': self.watchdog_steps}
 
     def set_time_grid(self, ts: float, steps: int) -> None:
         """Subclasses call this once their model parameters are declared (before spinning)."""
@@ -189,15 +189,15 @@ class SteppedPlantNode(Node):
                 self._fresh.add(name)
             elif verdict is not Stamp.DUPLICATE:
                 self.rejects.warn(verdict.value, f'{self.inputs[name].topic}: input for step {k} while at step '
-                                  f'{self.step}, holding step {window.held}; refused (taken: newer than the held one, '
-                                  f'at most {window.lead} ahead, at most {window.max_age} behind)')
+                                  f'{self.step}, holding step {window.held}; refused (taken: newer than the held '
+                                  f'one, at most {window.lead} ahead, at most {window.max_age} behind)')
             return
         if not self._started or self.done:
             return
         verdict = self.barrier.offer(name, k, value)
         if verdict is Offer.EARLY:
-            self.rejects.warn('future', f'{self.inputs[name].topic}: input for step {k}, which came before '
-                              f'ahead of its step; refused (not from the graph: which one is genuine is unknown)')
+            self.rejects.warn('future', f'{self.inputs[name].topic}: input for step {k}, refused: one came ahead '
+                              f'of this step before (not from the graph: which one is genuine is unknown)')
         elif verdict is Offer.FUTURE:
             self.rejects.warn('future', f'{self.inputs[name].topic}: input for step {k} while at step '
                               f'{self.step}; refused (a peer restarted or runs another experiment?)')
