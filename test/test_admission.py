@@ -22,6 +22,17 @@ def test_a_stamp_with_nanosec_beyond_a_second_is_not_a_stamp():
     assert step_of_stamp(Time(sec=0, nanosec=4_000_000_000), TS_NS) is None
     assert step_of_stamp(Time(sec=1, nanosec=999_500_000), TS_NS) is None   # off the grid
     assert step_of_stamp(Time(sec=1, nanosec=999_000_000), TS_NS) == 1999
+    from sensor_msgs.msg import JointState
+
+    from hadamard_contact_ros.ros.messages import Rejected, step_of
+    msg = JointState()
+    msg.header.stamp.nanosec = 3_999_999_999  # the field is uint32: representable, but not a time
+    try:
+        step_of(msg, TS_NS)
+    except Rejected as e:
+        assert 'nanosec is not below 1e9' in str(e)
+    else:
+        raise AssertionError('accepted')
 
 
 # --- free-running window ------------------------------------------------------------------------------------
