@@ -30,13 +30,18 @@ PLAY = str(ROOT / 'test' / 'helpers' / 'bag_play.py')
 TS_NS = 1_000_000
 
 
-def _commands(bag: Path) -> dict[str, dict[int, float]]:
-    out: dict[str, dict[int, float]] = {T.MASTER_COMMAND: {}, T.SLAVE_COMMAND: {}}
+def _commands(bag: Path, topics=(T.MASTER_COMMAND, T.SLAVE_COMMAND)) -> dict[str, dict[int, tuple]]:
+    out: dict[str, dict[int, tuple]] = {t: {} for t in topics}
     for topic, _, _, msg in read_messages(bag, list(out)):
         k = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) // TS_NS
         assert k not in out[topic], (topic, k)  # each step answered once
-        out[topic][k] = float(msg.effort[0])
+        out[topic][k] = tuple(float(v) for v in msg.effort)
     return out
+
+
+def _diff(a: tuple, b: tuple) -> float:
+    assert len(a) == len(b)
+    return max(abs(x - y) for x, y in zip(a, b))
 
 
 def _count(bag: Path) -> int:
@@ -57,18 +62,21 @@ def recorded(tmp_path_factory) -> Path:
     return out
 
 
-def _replay(run: Path, tmp_path: Path, domain: int, expect: int, *play_args: str) -> tuple[dict, list[str]]:
-    """Play the run's states into a fresh controller (replay mode); returns the commands it sent (as a
-    bag_recorder recorded them) and the controller's log."""
+def _replay(run: Path, tmp_path: Path, domain: int, expect: int, *play_args: str,
+            node: tuple[str, ...] = (PY, '-m', 'hadamard_contact_ros.nodes.bilateral_controller'),
+            states: tuple[str, ...] = (T.MASTER_STATE, T.SLAVE_STATE),
+            commands: tuple[str, ...] = (T.MASTER_COMMAND, T.SLAVE_COMMAND)) -> tuple[dict, list[str]]:
+    """Play the run's ``states`` into a fresh controller (replay mode); returns the ``commands`` it sent
+    (as a bag_recorder recorded them) and the controller's log."""
     env = ros_env(domain)
-    ctrl = Proc([PY, '-m', 'hadamard_contact_ros.nodes.bilateral_controller', '--ros-args', '--params-file',
-                 str(run / 'params.yaml'), '-p', 'replay:=true'], env)
-    rec = recorder(tmp_path, 'replay', domain, f"topics:=['{T.MASTER_COMMAND}', '{T.SLAVE_COMMAND}']",
-                   f"wait_for_topics:=['{T.MASTER_COMMAND}', '{T.SLAVE_COMMAND}']")
+    ctrl = Proc([*node, '--ros-args', '--params-file', str(run / 'params.yaml'), '-p', 'replay:=true'],
+                env)
+    listed = ', '.join(f"'{t}'" for t in commands)
+    rec = recorder(tmp_path, 'replay', domain, f'topics:=[{listed}]', f'wait_for_topics:=[{listed}]')
     play = None
     try:
         rec.wait_line('recording ', timeout=120)
-        play = Proc([PY, PLAY, str(run / 'bag'), '--topics', T.MASTER_STATE, T.SLAVE_STATE, *play_args], env)
+        play = Proc([PY, PLAY, str(run / 'bag'), '--topics', *states, *play_args], env)
         assert play.p.wait(300) == 0, play.err
         # The player never waits for answers: wait (a generous guard, not a timing assertion) until the
         # recorder has what the controller answers, then stop.
@@ -81,7 +89,7 @@ def _replay(run: Path, tmp_path: Path, domain: int, expect: int, *play_args: str
         ctrl_code = ctrl.stop()
         rec_code = rec.stop()
     assert ctrl_code == 0 and rec_code == 0, (ctrl.err[-5:], rec.err[-5:])
-    return _commands(tmp_path / 'replay'), ctrl.err
+    return _commands(tmp_path / 'replay', commands), ctrl.err
 
 
 def _counters(log: list[str]) -> dict[str, int]:
@@ -93,11 +101,11 @@ def _counters(log: list[str]) -> dict[str, int]:
 def test_replay_in_bag_time_order_gives_back_every_recorded_command(recorded, tmp_path, domain, rate):  # noqa: F811
     want = _commands(recorded / 'bag')
     assert len(want[T.MASTER_COMMAND]) == len(want[T.SLAVE_COMMAND]) == 200
-    assert max(abs(v) for v in want[T.MASTER_COMMAND].values()) > 1.0  # the operator pushed
+    assert max(abs(v[0]) for v in want[T.MASTER_COMMAND].values()) > 1.0  # the operator pushed
     replayed, log = _replay(recorded, tmp_path, domain, 400, '--rate', rate)
     for topic, steps in want.items():
         assert sorted(replayed[topic]) == sorted(steps), topic
-        assert max(abs(replayed[topic][k] - v) for k, v in steps.items()) <= 1e-9, topic
+        assert max(_diff(replayed[topic][k], v) for k, v in steps.items()) <= 1e-9, topic
     c = _counters(log)
     assert c.get('answered') == 200 and c.get('missed_steps', 0) == 0, c
     assert any('replay: answered 200 steps' in x and 'missed 0: none' in x for x in log), log[-5:]
@@ -111,9 +119,29 @@ def test_a_dropped_message_costs_the_step_it_fed_and_is_named(recorded, tmp_path
     replayed, log = _replay(recorded, tmp_path, domain, 398, '--rate', '1', '--drop', f'{T.SLAVE_STATE}:37')
     for topic, steps in want.items():
         assert sorted(replayed[topic]) == [k for k in sorted(steps) if k != 37], topic
-        assert max(abs(replayed[topic][k] - steps[k]) for k in range(37)) <= 1e-9, topic
-        after = max(abs(replayed[topic][k] - steps[k]) for k in range(38, 200))
+        assert max(_diff(replayed[topic][k], steps[k]) for k in range(37)) <= 1e-9, topic
+        after = max(_diff(replayed[topic][k], steps[k]) for k in range(38, 200))
         print(f'\n{topic}: largest difference after the gap {after:.3g} N')
     c = _counters(log)
     assert c.get('answered') == 199 and c.get('missed_steps') == 1, c
     assert any('replay: answered 199 steps' in x and 'missed 1: 37' in x for x in log), log[-5:]
+
+
+def test_foot_controller_replay_gives_back_every_command(tmp_path_factory, tmp_path, domain):  # noqa: F811
+    """The same for ``icem_controller``: a one-landing paddle-foot run's three state topics played at
+    ``--rate 5`` give back every recorded ``/foot/effort_command`` (six efforts each) to 1e-9."""
+    from hadamard_contact_ros.foot import topics as FT
+    out = tmp_path_factory.mktemp('foot') / 'icem'
+    r = subprocess.run([PY, '-m', 'hadamard_contact_ros.experiment.paddle_foot', '--steps', '1', '--out', str(out)],
+                       cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stdout + r.stderr
+    want = _commands(out / 'bag', (FT.COMMAND,))[FT.COMMAND]
+    assert len(want) > 1000
+    replayed, log = _replay(out, tmp_path, domain, len(want), '--rate', '5',
+                            node=(str(Path(PY).parent / 'icem_controller'),),
+                            states=(FT.JOINT_STATES, FT.CORNER_GAPS, FT.CORNER_FORCES), commands=(FT.COMMAND,))
+    got = replayed[FT.COMMAND]
+    assert sorted(got) == sorted(want)
+    assert max(_diff(got[k], v) for k, v in want.items()) <= 1e-9
+    c = _counters(log)
+    assert c.get('answered') == len(want) and c.get('missed_steps', 0) == 0, c

@@ -2,7 +2,8 @@
 
 Every loop node publishes one ``DiagnosticStatus`` (name = node name, hardware_id = ``hadamard_contact_ros``)
 whose values are its counters: rejected inputs by reason (``rejected``: failed a content check; ``future``,
-``stale``: a stamp for a step the node does not expect), late inputs, and what the node adds (saturated
+``stale``: a stamp for a step the node does not expect; ``foreign_publisher``: from a publisher other than
+the topic's one), late inputs, and what the node adds (replay ``missed_steps``, saturated
 steps, watchdog trips, channel statistics). Level WARN once anything was rejected or tripped, else OK. The
 same counters are logged once when the node finishes (:func:`summary`).
 """
@@ -18,7 +19,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 TOPIC = '/diagnostics'
 _QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-_WARN_KEYS = ('rejected', 'future', 'stale', 'watchdog_trips')
+_WARN_KEYS = ('rejected', 'future', 'stale', 'watchdog_trips', 'foreign_publisher', 'missed_steps')
 
 
 class Diagnostics:
