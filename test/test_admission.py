@@ -107,6 +107,16 @@ def test_without_a_name_the_first_publisher_is_pinned_and_others_refused():
     assert pin.foreign_names() == '/bilateral_controller (gid 0101010101010101)'
     assert pin.update([CTRL]) is Pin.FOREIGN          # the first one left: the other is still not taken
     assert pin.update([ROGUE]) is Pin.ACCEPTED
+    assert pin.update([]) is Pin.WAITING              # another was seen: what is queued cannot be attributed
+
+
+def test_samples_queued_after_the_only_publisher_left_are_taken():
+    pin = PublisherPin('/foot/joint_states')
+    assert pin.update([ROGUE]) is Pin.ACCEPTED
+    assert pin.update([]) is Pin.ACCEPTED             # the player finished; its last samples are still queued
+    assert pin.update([CTRL]) is Pin.FOREIGN
+    named = PublisherPin('/master/effort_command', expected='/bilateral_controller')
+    assert named.update([CTRL]) is Pin.ACCEPTED and named.update([]) is Pin.ACCEPTED
 
 
 def test_expected_entries():

@@ -141,7 +141,7 @@ def test_foot_controller_replay_gives_back_every_command(tmp_path_factory, tmp_p
                             node=(str(Path(PY).parent / 'icem_controller'),),
                             states=(FT.JOINT_STATES, FT.CORNER_GAPS, FT.CORNER_FORCES), commands=(FT.COMMAND,))
     got = replayed[FT.COMMAND]
-    assert sorted(got) == sorted(want)
+    assert sorted(got) == sorted(want), (len(got), log[-6:])
     assert max(_diff(got[k], v) for k, v in want.items()) <= 1e-9
     c = _counters(log)
     assert c.get('answered') == len(want) and c.get('missed_steps', 0) == 0, c

@@ -112,12 +112,16 @@ class PublisherPin:
     """Fully qualified name of the node the run names for this topic; None: the first publisher seen."""
     pinned: Endpoint | None = None
     foreign: tuple[Endpoint, ...] = field(default=())
+    foreign_seen: bool = False
+    """Whether any other publisher was seen on the topic since the pin."""
 
     def update(self, publishers: Sequence[Endpoint]) -> Pin:
         """The topic's publishers now -> whether its messages are taken.
 
         With a name to check, a publisher whose node the graph does not know yet (its node's description
-        arrives apart from its endpoint's) is neither taken nor called foreign: WAITING until it is known."""
+        arrives apart from its endpoint's) is neither taken nor called foreign: WAITING until it is known.
+        With no publisher left, what is still queued is taken if the pinned one was the only one ever seen
+        since the pin (a player that has finished while its last samples wait to be taken)."""
         if self.expected is not None and any(UNKNOWN_NODE in p.node for p in publishers):
             self.foreign = ()
             return Pin.WAITING
@@ -134,6 +138,9 @@ class PublisherPin:
             elif len(publishers) == 1:
                 self.pinned = publishers[0]
         self.foreign = tuple(p for p in publishers if p != self.pinned)
+        self.foreign_seen |= bool(self.foreign) and self.pinned is not None
+        if not publishers and self.pinned is not None and not self.foreign_seen:
+            return Pin.ACCEPTED
         if self.foreign and (self.pinned is not None or self.expected is not None):
             return Pin.FOREIGN
         if self.pinned is None or self.pinned not in publishers:
