@@ -15,6 +15,7 @@ from typing import Any
 
 import yaml
 
+from hadamard_contact_ros.foot import topics as T
 from hadamard_contact_ros.foot.params import (
     FootMetricsParams,
     FootPlantParams,
@@ -176,7 +177,11 @@ def effective_sections(config: Path, sets: list[str]) -> dict[str, dict[str, Any
     sections[PLANT]['use_sim_time'] = False
     sections[PLANT].setdefault('min_subscribers', 2)  # the controller and the recorder
     sections[CONTROLLER]['use_sim_time'] = False  # it never reads the ROS clock (answers carry their step)
-    return {sec: {k: _typed(k, v) for k, v in vals.items()} for sec, vals in sections.items()}
+    typed = {sec: {k: _typed(k, v) for k, v in vals.items()} for sec, vals in sections.items()}
+    for sec in (PLANT, CONTROLLER):  # every loop input's one publisher: a foreign one fails the run
+        typed[sec].setdefault('expected_publishers', [f'{T.COMMAND}={CONTROLLER}'] + [
+            f'{t}={PLANT}' for t in (T.JOINT_STATES, T.CORNER_GAPS, T.CORNER_FORCES)])
+    return typed
 
 
 def flat_parameters(cfg: FootSimConfig) -> dict[str, Any]:
