@@ -4,6 +4,11 @@ An id is taken by holding an exclusive ``flock`` on ``$TMPDIR/hadamard_contact_r
 the life of the run, so two runs at once never share a domain (and never see each other's nodes); with
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` nothing leaves the machine either. Ids 1-101 are the ones whose
 Fast DDS ports are valid on Linux for many participants per domain.
+
+The lock belongs to the open file, not to the process: every node process of a run inherits the lock's
+file descriptor (:attr:`DomainLease.fd`, passed by the supervisor), so the id stays taken until the last
+process of the run has exited, whatever killed the runner. :meth:`release` therefore only closes the
+runner's descriptor (an explicit unlock would free the id under the nodes still running).
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ FIRST, LAST = 1, 101
 
 
 class DomainLease:
-    """Holds a domain id until :meth:`release` (or process exit)."""
+    """Holds a domain id until :meth:`release` (or process exit) and every child given :attr:`fd` exits."""
 
     def __init__(self, preferred: int | None = None) -> None:
         ids = list(range(FIRST, LAST + 1))
@@ -38,6 +43,11 @@ class DomainLease:
             return
         raise RuntimeError(f'no free ROS domain id in {FIRST}-{LAST} (all locked by other runs)')
 
+    @property
+    def fd(self) -> int:
+        """The lock's file descriptor, for children that must hold the id as long as they live."""
+        return self._fh.fileno()
+
     def env(self, base: dict[str, str] | None = None) -> dict[str, str]:
         env = dict(os.environ if base is None else base)
         env['ROS_DOMAIN_ID'] = str(self.domain_id)
@@ -49,8 +59,7 @@ class DomainLease:
 
     def release(self) -> None:
         if getattr(self, '_fh', None) is not None:
-            fcntl.flock(self._fh, fcntl.LOCK_UN)
-            self._fh.close()
+            self._fh.close()  # the lock goes with the last descriptor of it (children may hold one)
             self._fh = None
 
     def __enter__(self) -> DomainLease:

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hadamard_contact_ros.experiment import shm
 from hadamard_contact_ros.experiment.domain import DomainLease
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.files import write_atomic
@@ -56,8 +57,13 @@ def run_processes(graph: Graph, out: Path, timeout: float) -> dict[str, Any]:
     """Run ``graph`` to its end (see the module doc); returns domain, wall times and the command lines."""
     finishing = tuple(s.name for s in graph.finishing)
     with DomainLease() as lease:
-        sup = Supervisor(out / 'logs', lease.env())
+        sup = Supervisor(out / 'logs', lease.env(), keep_fds=[lease.fd])
+        _stopping.supervisor = sup
         write_atomic(out / 'logs' / 'domain_id', f'{lease.domain_id}\n')
+        cleaned = shm.clean()
+        if cleaned:
+            print(f'runner: removed {len(cleaned)} stale Fast DDS shared-memory files (no live holder): '
+                  f'{", ".join(cleaned[:6])}{" ..." if len(cleaned) > 6 else ""}', file=sys.stderr, flush=True)
         t_start = time.monotonic()
         try:
             sup.start(RECORDER, graph.recorder.argv())
@@ -70,12 +76,16 @@ def run_processes(graph: Graph, out: Path, timeout: float) -> dict[str, Any]:
             t_loop = time.monotonic()
             watch(sup, finishing, timeout)
             t_done = time.monotonic()
+            codes, rec = _stop_surely(sup, lambda: (
+                sup.stop([n for n in sup.procs if n not in finishing and n != RECORDER]),
+                sup.stop([RECORDER], grace=20.0)))
         except BaseException:
-            sup.stop([n for n in sup.procs if n != RECORDER])
-            sup.stop([RECORDER], grace=10.0)
+            _stop_surely(sup, lambda: (sup.stop([n for n in sup.procs if n != RECORDER]),
+                                       sup.stop([RECORDER], grace=10.0)))
             raise
-        codes = sup.stop([n for n in sup.procs if n not in finishing and n != RECORDER])
-        rec = sup.stop([RECORDER], grace=20.0)
+        finally:
+            _stopping.supervisor = None
+            sup.close()
         if rec[RECORDER] != 0:
             raise ExperimentError(f'{RECORDER} exited with code {rec[RECORDER]} while closing the bag; log '
                                   f'{sup.procs[RECORDER].log}:\n{sup.procs[RECORDER].log_tail()}')
@@ -138,23 +148,59 @@ def watch(sup: Supervisor, finishing: tuple[str, ...], timeout: float) -> None:
         time.sleep(0.05)
 
 
-def _raise_interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
+class _Stopping:
+    """The interrupt state of this process: signals seen, and the supervisor whose stop they may hurry."""
+
+    def __init__(self) -> None:
+        self.signals = 0
+        self.supervisor: Supervisor | None = None
+
+    def on_signal(self, signum: int, frame: object) -> None:
+        """The first SIGINT/SIGTERM/SIGHUP interrupts the run (KeyboardInterrupt, once); a later one only
+        shortens the grace of the stop under way (:attr:`Supervisor.hurry`), which still stops every node."""
+        self.signals += 1
+        if self.signals == 1:
+            raise KeyboardInterrupt
+        if self.supervisor is not None:
+            self.supervisor.hurry = True
+
+
+_stopping = _Stopping()
+
+
+def _stop_surely(sup: Supervisor, stop: Callable[[], Any]) -> Any:
+    """Run ``stop``; if the one KeyboardInterrupt of :class:`_Stopping` cuts it, run it again (a stop
+    already done is quick: it signals only processes still running), hurried; re-raise afterwards."""
+    try:
+        return stop()
+    except KeyboardInterrupt:
+        sup.hurry = True
+        stop()
+        raise
 
 
 def cli_main(prog: str, body: Callable[[], int | None]) -> None:
-    """Run ``body`` under the experiment scripts' exit contract (see the module doc); SIGTERM stops the
-    run like SIGINT (every node is stopped on the way out)."""
-    signal.signal(signal.SIGTERM, _raise_interrupt)
+    """Run ``body`` under the experiment scripts' exit contract (see the module doc). SIGTERM and SIGHUP (a
+    closed terminal) stop the run like SIGINT; a second one shortens the nodes' grace, never the stop."""
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _stopping.on_signal)
     try:
         code = body()
     except KeyboardInterrupt:
-        print(f'{prog}: interrupted; every node was stopped', file=sys.stderr)
+        _say(f'{prog}: interrupted; every node was stopped')
         sys.exit(130)
     except ParameterError as e:
-        print(f'{prog}: parameter error: {e}', file=sys.stderr)
+        _say(f'{prog}: parameter error: {e}')
         sys.exit(2)
     except ExperimentError as e:
-        print(f'{prog}: FAILED: {e}', file=sys.stderr)
+        _say(f'{prog}: FAILED: {e}')
         sys.exit(1)
     sys.exit(code or 0)
+
+
+def _say(line: str) -> None:
+    """The last line on stderr, which may be a closed terminal by now (SIGHUP)."""
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except OSError:
+        pass

@@ -1,24 +1,44 @@
 """Start node processes, watch them, stop them by PID: SIGINT first, SIGKILL last.
 
 A :class:`Supervisor` owns every process it starts (each in its own process group, so a node's children
-go with it) and leaves none behind: :meth:`stop_all` runs on exit, on error and on SIGINT/SIGTERM of the
-experiment itself. Output of each node goes to ``<logs>/<name>.log``; ``<logs>/pids.json`` maps node names
-to process ids while the run goes (for users, and for fault-injection tests).
+go with it) and leaves none behind: :meth:`stop_all` runs on exit, on error and on SIGINT/SIGTERM/SIGHUP
+of the experiment itself. Output of each node goes to ``<logs>/<name>.log``; ``<logs>/pids.json`` maps
+node names to process ids while the run goes (for users, and for fault-injection tests).
+
+Nodes die with the supervisor whatever kills it, even SIGKILL, by two independent means:
+
+* ``PR_SET_PDEATHSIG`` (``prctl`` in the child between fork and exec): the kernel sends the child SIGTERM,
+  which nodes take like SIGINT (drain, close the bag), when the thread that forked it ends. It is tied to
+  that thread, not to the process, so it is set only when :meth:`Supervisor.start` runs on the main
+  thread (whose end is the process's); if the parent died before ``prctl``, the child signals itself.
+* a **lifeline**: the read end of a pipe whose write end only the supervisor holds, given to every child
+  as the descriptor in ``$HCR_LIFELINE_FD``; it reads end-of-file when the supervisor is gone, from any
+  thread and after any death (the node runtime watches it: SIGTERM unless the kernel sent one already,
+  SIGKILL after :data:`~hadamard_contact_ros.ros.lifeline.GRACE` s if the node is still there).
+
+``keep_fds`` (the domain lease's lock) are inherited by every child, so what they hold lasts until the
+last process of the run has exited.
 """
 
 from __future__ import annotations
 
+import ctypes
 import json
 import os
 import signal
 import subprocess
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.files import write_atomic
+from hadamard_contact_ros.ros.lifeline import ENV_FD, ENV_PDEATHSIG
+
+PR_SET_PDEATHSIG = 1
+_LIBC = ctypes.CDLL(None, use_errno=True)  # loaded here: the child between fork and exec only calls it
 
 
 @dataclass
@@ -44,11 +64,24 @@ class Proc:
         return '\n'.join('    ' + t for t in text[-lines:])
 
 
+def _die_with_parent(parent: int) -> Callable[[], None]:
+    """The child's ``preexec_fn``: SIGTERM when the forking thread ends; at once if it is gone already."""
+    def preexec() -> None:
+        _LIBC.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        if os.getppid() != parent:
+            os.kill(os.getpid(), signal.SIGTERM)
+    return preexec
+
+
 class Supervisor:
-    def __init__(self, logs: Path, env: dict[str, str]) -> None:
+    def __init__(self, logs: Path, env: dict[str, str], keep_fds: Sequence[int] = ()) -> None:
         self.logs = logs
         self.env = env
+        self.keep_fds = tuple(keep_fds)
         self.procs: dict[str, Proc] = {}
+        self.hurry = False
+        """Set (by a second interrupt) to cut the grace of :meth:`stop` short; every node is still stopped."""
+        self._lifeline_r, self._lifeline_w = os.pipe()
         logs.mkdir(parents=True, exist_ok=True)
 
     def start(self, name: str, argv: Sequence[str]) -> Proc:
@@ -56,8 +89,13 @@ class Supervisor:
         fh = open(log, 'w')  # noqa: SIM115 - the child owns it
         fh.write('$ ' + ' '.join(argv) + '\n')
         fh.flush()
+        env = {**self.env, ENV_FD: str(self._lifeline_r)}
+        main = threading.current_thread() is threading.main_thread()
+        if main:
+            env[ENV_PDEATHSIG] = str(int(signal.SIGTERM))
         p = subprocess.Popen(list(argv), stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                             env=self.env, start_new_session=True)
+                             env=env, start_new_session=True, pass_fds=(self._lifeline_r, *self.keep_fds),
+                             preexec_fn=_die_with_parent(os.getpid()) if main else None)
         fh.close()
         proc = Proc(name, list(argv), log, p)
         self.procs[name] = proc
@@ -106,6 +144,8 @@ class Supervisor:
         deadline = time.monotonic() + grace
         for p in procs:
             while p.poll() is None and time.monotonic() < deadline:
+                if self.hurry:
+                    deadline = min(deadline, time.monotonic() + HURRIED_GRACE)
                 time.sleep(0.02)
         for p in procs:
             if p.poll() is None:
@@ -115,12 +155,25 @@ class Supervisor:
                 _signal_group(p.pid, signal.SIGKILL)  # stray children of an exited node
         return {p.name: p.poll() for p in procs}
 
+    def close(self) -> None:
+        """Drop the lifeline: every child still running starts stopping on its own."""
+        for fd in (self._lifeline_r, self._lifeline_w):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        self._lifeline_r = self._lifeline_w = -1
+
     def stop_all(self, grace: float = 10.0) -> dict[str, int]:
         return self.stop(list(self.procs), grace)
 
     def kill(self, name: str) -> None:
         """SIGKILL one node now (fault injection in tests)."""
         _signal_group(self.procs[name].pid, signal.SIGKILL)
+
+
+HURRIED_GRACE = 2.0
+"""Seconds left to the nodes once :attr:`Supervisor.hurry` is set (a second Ctrl-C), before SIGKILL."""
 
 
 def _signal_group(pid: int, sig: int) -> None:

@@ -8,9 +8,15 @@
   :class:`SingleThreadedExecutor`. The environment variable ``HCR_EXECUTOR`` sets the default.
 * A node that raises :class:`ParameterError` while starting ends the process with exit code 2 and one
   line on stderr naming the parameter and the range.
+* Bad ``--ros-args`` (a missing or malformed ``--params-file``, a malformed ``-p``) end the process with
+  exit code 2 and one line on stderr (rcl's own log line of it is held back).
 * A node ends the process by setting ``done`` (and ``exit_code``); SIGINT/SIGTERM end it with code 0.
-  Before exit, each publisher waits (bounded) until its reliable samples are acknowledged, so a plant's
-  last states reach every reader, the recorder included, before the process goes.
+  Before exit, each publisher that has a matched reader waits until its reliable samples are
+  acknowledged, so a plant's last states reach every reader, the recorder included, before the process
+  goes; all publishers of the process share one :data:`ACK_TIMEOUT`, so a reader that died (it stays
+  matched until its lease runs out) costs that once, not once per publisher, and a node stops within the
+  runner's grace.
+* A node started by the runner stops when the runner is gone, whatever killed it (:mod:`.lifeline`).
 * A factory that raises :class:`StartupError` (e.g. a bag that cannot be opened) ends the process with
   its ``exit_code`` (default 1) and its message as one line on stderr, like a parameter error.
 * ``extra``: a function adding the node's own CLI options (before ``--ros-args``) to the parser; then each
@@ -24,26 +30,33 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import re
 import signal
 import sys
+import tempfile
 import time
+import types
 from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from hadamard_contact_ros.params.errors import ParameterError
+from hadamard_contact_ros.ros import lifeline
 from hadamard_contact_ros.ros.middleware import use_profiles
 
 NodeFactory = Callable[..., Node]
 
 
 ACK_TIMEOUT = 5.0
-"""Seconds a publisher may wait on the way out for its reliable samples to be acknowledged. A sample a busy
+"""Seconds the publishers of a process may wait, all together, on the way out for their reliable samples to
+be acknowledged (the runner's grace is 10 s). A sample a busy
 reader's shared-memory port dropped is repaired at the writer's next heartbeat (every 3 s in Fast DDS), so
 anything shorter can lose the tail of a run for a recorder that fell behind (measured: a recorder got 103 of
 601 states with a 1 s wait, all of them with this one)."""
@@ -122,12 +135,7 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
             except Exception as e:  # noqa: BLE001 - report and go on closing the others
                 print(f'{n.get_name()}: error while closing: {e}', file=sys.stderr)
                 code = code or 1
-        if rclpy.ok():
-            for pub in list(n.publishers):
-                try:
-                    pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
-                except Exception:  # noqa: BLE001 - best effort on the way out
-                    pass
+    wait_for_acks([pub for n in nodes for pub in n.publishers], ACK_TIMEOUT)
     try:
         executor.shutdown(timeout_sec=1.0)
     except Exception:  # noqa: BLE001
@@ -136,6 +144,24 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
         n.destroy_node()
     rclpy.try_shutdown()
     return code
+
+
+def wait_for_acks(publishers: Sequence, timeout: float) -> None:
+    """Wait until the publishers' reliable samples are acknowledged, ``timeout`` s for all of them together.
+
+    A publisher without a matched subscription has no one to wait for and is skipped; each of the others
+    gets what is left of the shared time (at least a few milliseconds, to be asked at all).
+    """
+    if not rclpy.ok():
+        return
+    end = time.monotonic() + timeout
+    for pub in publishers:
+        try:
+            if pub.get_subscription_count() == 0:
+                continue
+            pub.wait_for_all_acked(Duration(seconds=max(end - time.monotonic(), 0.005)))
+        except Exception:  # noqa: BLE001 - best effort on the way out
+            pass
 
 
 def _drain(executor, nodes: Sequence[Node], latch: _SignalLatch, timeout: float) -> None:
@@ -148,20 +174,56 @@ def _drain(executor, nodes: Sequence[Node], latch: _SignalLatch, timeout: float)
         executor.spin_once(timeout_sec=0.02)
 
 
+@contextlib.contextmanager
+def _stderr_held():
+    """Hold back what is written to stderr, C code included (rcl logs a parse error before raising it),
+    while the block runs; ``held.text`` is it afterwards, for the caller to pass on or drop."""
+    held = types.SimpleNamespace(text='')
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield held
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            held.text = tmp.read().decode(errors='replace')
+
+
+def _rcl_message(e: Exception) -> str:
+    """rcl's message without its source locations (``, at /project/src/parser.c:271``)."""
+    text = ' '.join(str(e).split())
+    return re.sub(r',? at /\S+:\d+', '', text).strip().rstrip(',')
+
+
 def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, prog: str | None = None,
         extra: Callable[[argparse.ArgumentParser], None] | None = None, drain_on_signal: bool = True) -> int:
     """Create the nodes from ``factories`` in one process and spin them; see the module doc."""
     argv = list(sys.argv if argv is None else argv)
     prog = prog or os.path.basename(argv[0] if argv else 'node')
-    opts = parse_own_args(argv, prog, extra)
+    lifeline.watch()
     use_profiles()
     latch = None
-    if drain_on_signal:
-        from rclpy.signals import SignalHandlerOptions
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-        latch = _SignalLatch()
-    else:
-        rclpy.init(args=argv)
+    held = types.SimpleNamespace(text='')
+    try:
+        with _stderr_held() as held:
+            opts = parse_own_args(argv, prog, extra)
+            if drain_on_signal:
+                from rclpy.signals import SignalHandlerOptions
+                rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+                latch = _SignalLatch()
+            else:
+                rclpy.init(args=argv)
+    except rclpy_implementation.RCLError as e:
+        held.text = ''
+        print(f'{prog}: bad --ros-args: {_rcl_message(e)}', file=sys.stderr)
+        return 2
+    finally:
+        sys.stderr.write(held.text)
+        sys.stderr.flush()
     nodes: list[Node] = []
     try:
         for f in factories:
