@@ -59,8 +59,8 @@ def test_the_rules_without_the_file_system():
                             'segment:fedcba9876543210']
     # A full-size port with no lock (senders only) is never stale; a held lock keeps its group.
     assert stale({SEG + '_el', PORT + '_sl'}) == ['port:9000', 'port:9001', 'segment:fedcba9876543210']
-    # Young lock-less files may be in creation: kept.
-    assert stale({SEG + '_el', PORT + '_sl'}, age=1.0) == []
+    # Young files may be in creation (lock not taken yet): kept.
+    assert stale(set(), age=1.0) == []
 
 
 def test_clean_removes_exactly_what_no_live_process_holds(tmp_path):

@@ -12,8 +12,8 @@ A file is stale when no live process holds its lock: the kernel drops an ``flock
 exits, however it died. This is the rule of Fast DDS's own ``fastdds shm clean``, plus what it misses: a
 process killed in the middle of creating a port leaves a 0-byte port file (or a lone mutex, possibly held
 at 0) with no lock file at all, and every later participant that opens that port waits on the mutex
-forever. Those are stale once older than ``min_age`` (the creator has had the time to take its lock), and
-a segment without its lock file likewise. A lock file is tested by taking the exclusive lock without
+forever. Those are stale too, and a segment without its lock file; nothing younger than ``min_age`` counts
+(the creator may not have taken its lock yet). A lock file is tested by taking the exclusive lock without
 blocking; a stale group is removed while that lock is held, so no participant can take the port over in
 between.
 """
@@ -29,9 +29,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 SHM_DIR = Path('/dev/shm')
-MIN_AGE = 10.0
-"""Seconds a file without a lock must exist before it counts as stale (a live participant creates the
-file and takes its lock within milliseconds)."""
+MIN_AGE = 5.0
+"""Seconds every file of a group must have existed before the group can count as stale (a live participant
+creates a file and takes its lock within milliseconds)."""
 
 _SEGMENT = re.compile(r'^fastrtps_([0-9a-z]{16})(_el|_sl)?$')
 _PORT = re.compile(r'^fastrtps_port(\d{1,5})(_el|_sl)?$')
@@ -75,20 +75,21 @@ def stale_groups(names: Iterable[str], is_locked: Callable[[str], bool], age: Ca
                  size: Callable[[str], int], min_age: float = MIN_AGE) -> list[Group]:
     """The groups of ``names`` no live process holds.
 
+    Files younger than ``min_age`` s may be in creation (made, lock not taken yet): their group is left.
+
     * with lock files: stale when none of them ``is_locked`` (Fast DDS's rule);
-    * without: stale when every file is older than ``min_age`` s and, for a port, its data file is missing
-      or empty (a creation cut short; a port written by senders only, with no reader yet, has no lock
+    * without: stale when, for a port, its data file is missing or empty (a creation cut short; a port written by senders only, with no reader yet, has no lock
       either, but its file has its full size);
     * a segment without a lock file older than ``min_age``: stale (only its owner creates one, and locks
       it at once).
     """
     out = []
     for g in groups(names).values():
+        if any(age(f) < min_age for f in g.files):
+            continue  # may be in creation (file made, lock not taken yet)
         if g.locks:
             if not any(is_locked(f) for f in g.locks):
                 out.append(g)
-            continue
-        if any(age(f) < min_age for f in g.files):
             continue
         if g.key.startswith('segment:') or g.data is None or size(g.data) == 0:
             out.append(g)

@@ -3,7 +3,8 @@
 A :class:`Supervisor` owns every process it starts (each in its own process group, so a node's children
 go with it) and leaves none behind: :meth:`stop_all` runs on exit, on error and on SIGINT/SIGTERM/SIGHUP
 of the experiment itself. Output of each node goes to ``<logs>/<name>.log``; ``<logs>/pids.json`` maps
-node names to process ids while the run goes (for users, and for fault-injection tests).
+node names to process ids while the run goes (for users, and for fault-injection tests), and
+``<logs>/exits.json`` their exit codes once stopped (negative: the signal that ended it; -9 is SIGKILL).
 
 Nodes die with the supervisor whatever kills it, even SIGKILL, by two independent means:
 
@@ -153,6 +154,8 @@ class Supervisor:
                 p.popen.wait(timeout=5)
             else:
                 _signal_group(p.pid, signal.SIGKILL)  # stray children of an exited node
+        exits = {n: q.poll() for n, q in self.procs.items() if q.poll() is not None}
+        write_atomic(self.logs / 'exits.json', json.dumps(exits) + '\n')
         return {p.name: p.poll() for p in procs}
 
     def close(self) -> None:
