@@ -123,6 +123,9 @@ class BagReader:
         except BagError:
             raise
         except Exception as e:  # noqa: BLE001 - rosbags raises ReaderError, sqlite3, struct, zstd errors
+            if 'Profile is not ros2' in str(e):  # a whole MCAP file, written by another tool
+                raise NotABagError(f'{self.path} is an MCAP file but not a rosbag2 bag (its profile is not '
+                                   f'ros2); it was written by another tool') from None
             raise BagCorruptError(f'bag {self.path} is truncated or damaged ({_reason(e)}); '
                                   f'python -m hadamard_contact_ros.bag.reindex {self.path} rebuilds its '
                                   f'readable part') from None

@@ -10,7 +10,6 @@ A missing, truncated or foreign bag gives one error line and exit status 1.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import sys
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any
 
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.bag.reader import open_bag
+from hadamard_contact_ros.cli.args import Parser, out_problem, usage_error
 
 
 def bag_kind(path: Path) -> str:
@@ -85,13 +85,16 @@ def analyze_bilateral(bag: Path, out: Path, label: str, compare: list[Path]) -> 
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(prog='analyze', description=__doc__.split('\n\n')[0])
+    ap = Parser(prog='analyze', description=__doc__.split('\n\n')[0])
     ap.add_argument('bag', type=Path)
     ap.add_argument('--out', type=Path, default=None, help='output folder (default: the bag\'s parent)')
     ap.add_argument('--label', default=None, help='name of the run in titles (default: from the folder)')
     ap.add_argument('--compare', type=Path, action='append', default=[], metavar='BAG2')
     ap.add_argument('--csv', action='store_true', help='also export every topic as CSV')
     a = ap.parse_args(argv)
+    problem = out_problem(a.out)
+    if problem and 'not a folder' in problem:
+        usage_error(ap.prog, problem)
     out = a.out or a.bag.resolve().parent
     try:
         kind = bag_kind(a.bag)

@@ -19,8 +19,10 @@ import sys
 import time
 from pathlib import Path
 
+from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, load_config, parse_overrides
 from hadamard_contact_ros.bilateral.params import CONTROLLERS
+from hadamard_contact_ros.cli.args import Parser, out_problem, usage_error
 from hadamard_contact_ros.params.errors import ParameterError
 
 
@@ -34,6 +36,14 @@ def controllers_arg(text: str) -> list[str]:
     if bad or not names:
         raise argparse.ArgumentTypeError(f'unknown controller {bad or text!r}; choose from {", ".join(CONTROLLERS)}')
     return names
+
+
+def check_steps(cfg) -> None:
+    """Refuse a run without a single control period (``duration`` below ``ts``): it could record nothing to
+    analyse, and the error would come only after the run."""
+    if cfg.steps < 1:
+        raise ParameterError(f'duration={cfg.master.duration:g} s is shorter than one control period '
+                             f'(ts={cfg.master.ts:g} s): the run would have no step')
 
 
 def run_bilateral(config: Path, controllers: list[str], sets: list[str], out: Path, storage: str,
@@ -106,7 +116,7 @@ def run_paddle_foot(config: Path, runs: dict[bool, list[str]], out: Path, storag
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(prog='simulate', description=__doc__.split('\n\n')[0])
+    ap = Parser(prog='simulate', description=__doc__.split('\n\n')[0])
     ap.add_argument('--system', choices=('bilateral', 'paddle_foot'), default='bilateral')
     ap.add_argument('--config', type=Path, default=None,
                     help=f'params file (default: {DEFAULT_CONFIG} or config/paddle_foot.yaml)')
@@ -131,6 +141,9 @@ def main(argv: list[str] | None = None) -> None:
         from hadamard_contact_ros.foot.config import DEFAULT_CONFIG as FOOT_CONFIG
         a.real_time_factor = None
         config = a.config or FOOT_CONFIG
+        problem = out_problem(a.out, [('icem' if icem else 'baseline') for icem in pf.MODES[a.icem]])
+        if problem:
+            usage_error(ap.prog, problem)
         out = a.out or default_out(f'paddle_foot-{a.terrain or "default"}-{a.icem}-offline')
         runs = {icem: pf.run_sets(a, icem) for icem in pf.MODES[a.icem]}
         cli_main('simulate', lambda: run_paddle_foot(config, runs, out, a.storage, not a.no_bag,
@@ -138,12 +151,20 @@ def main(argv: list[str] | None = None) -> None:
         return
     a.config = a.config or DEFAULT_CONFIG
     try:
-        controllers = a.controller or [load_config(a.config, parse_overrides(a.set)).controller.controller]
+        cfg = load_config(a.config, parse_overrides(a.set))
+        check_steps(cfg)
+        controllers = a.controller or [cfg.controller.controller]
+        problem = out_problem(a.out, controllers if not a.no_bag else [])
+        if problem:
+            usage_error(ap.prog, problem)
         out = a.out or default_out('-'.join(controllers) + '-offline')
         sys.exit(run_bilateral(a.config, controllers, a.set, out, a.storage, not a.no_bag))
     except ParameterError as e:
         print(f'simulate: parameter error: {e}', file=sys.stderr)
         sys.exit(2)
+    except (BagError, OSError) as e:
+        print(f'simulate: FAILED: {e}', file=sys.stderr)
+        sys.exit(1)
 
 
 if __name__ == '__main__':

@@ -25,7 +25,8 @@ import yaml
 
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, NODES, load_config, parse_overrides
-from hadamard_contact_ros.cli.simulate import controllers_arg, default_out
+from hadamard_contact_ros.cli.args import Parser, out_problem, positive_float, usage_error
+from hadamard_contact_ros.cli.simulate import check_steps, controllers_arg, default_out
 from hadamard_contact_ros.experiment import runner
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.experiment.graph import NodeSpec
@@ -96,7 +97,7 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(prog='bilateral.sh', description=__doc__.split('\n\n')[0])
+    ap = Parser(prog='bilateral.sh', description=__doc__.split('\n\n')[0])
     ap.add_argument('--controller', type=controllers_arg, default=['modal'],
                     help='controller(s), comma separated: modal, position_symmetric, position_symmetric_dob')
     ap.add_argument('--out', type=Path, default=None, help='output folder (default: a new one under runs/)')
@@ -110,8 +111,11 @@ def main(argv: list[str] | None = None) -> None:
                     help='pace to the wall clock (lockstep) or the timer speed-up (free running)')
     ap.add_argument('--config', type=Path, default=DEFAULT_CONFIG)
     ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE')
-    ap.add_argument('--timeout', type=float, default=600.0, help='wall seconds allowed per run')
+    ap.add_argument('--timeout', type=positive_float, default=600.0, help='wall seconds allowed per run')
     a = ap.parse_args(argv)
+    problem = out_problem(a.out, a.controller)
+    if problem:
+        usage_error(ap.prog, problem)
     runner.cli_main('bilateral', lambda: _run(a))
 
 
@@ -127,7 +131,7 @@ def _run(a: argparse.Namespace) -> int | None:
     if a.timing is not None:
         sets += [f'{n}.timing={a.timing}' for n in RESPONDERS]
     out = a.out or default_out('-'.join(a.controller) + ('-offline' if a.offline else ''))
-    load_config(a.config, parse_overrides(sets))  # fail fast on a bad value, before any process starts
+    check_steps(load_config(a.config, parse_overrides(sets)))  # fail fast, before any process starts
     if a.offline:
         from hadamard_contact_ros.cli.simulate import run_bilateral
         return run_bilateral(a.config, a.controller, sets, out, a.storage, True)

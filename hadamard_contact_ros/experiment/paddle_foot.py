@@ -29,6 +29,7 @@ from typing import Any
 
 import yaml
 
+from hadamard_contact_ros.cli.args import Parser, out_problem, positive_float, usage_error
 from hadamard_contact_ros.cli.simulate import default_out
 from hadamard_contact_ros.experiment import runner
 from hadamard_contact_ros.experiment.errors import ExperimentError
@@ -127,7 +128,7 @@ def summary_line(name: str, s: dict[str, Any]) -> str:
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog='paddle_foot.sh', description=__doc__.split('\n\n')[0])
+    ap = Parser(prog='paddle_foot.sh', description=__doc__.split('\n\n')[0])
     ap.add_argument('--icem', choices=tuple(MODES), default='true',
                     help='true: ICEM, false: the position-controlled baseline, both: one run of each')
     ap.add_argument('--terrain', choices=TERRAINS, default=None, help='terrain of every landing '
@@ -143,13 +144,18 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument('--config', type=Path, default=DEFAULT_CONFIG)
     ap.add_argument('--set', action='append', default=[], metavar='[NODE.]GROUP.NAME=VALUE',
                     help='any parameter, e.g. controller.kp=3000 or paddle_foot_plant.stall_timeout=60.0')
-    ap.add_argument('--timeout', type=float, default=600.0, help='wall seconds allowed per run')
+    ap.add_argument('--timeout', type=positive_float, default=600.0, help='wall seconds allowed per run')
     ap.add_argument('--no-figures', action='store_true', help='only the bag and metrics.json')
     return ap
 
 
 def main(argv: list[str] | None = None) -> None:
-    a = parser().parse_args(argv)
+    ap = parser()
+    a = ap.parse_args(argv)
+    names = [('icem' if icem else 'baseline') for icem in MODES[a.icem]]
+    problem = out_problem(a.out, names)
+    if problem:
+        usage_error(ap.prog, problem)
     runner.cli_main('paddle_foot', lambda: _run(a))
 
 

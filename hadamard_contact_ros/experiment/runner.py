@@ -10,7 +10,8 @@ naming the node and its log; the bag recorded so far is kept. Logs go to ``DIR/l
 ``DIR/logs/pids.json`` and ``DIR/logs/domain_id`` (for tools that join the run while it goes).
 
 :func:`cli_main` is the shell contract of ``experiments/*.sh``: exit 0, 1 with ``FAILED:`` and the node's
-name on stderr, 2 on a bad parameter, 130 when interrupted (every node stopped either way).
+name on stderr (also for a bag or file error: one line, never a traceback), 2 on a bad parameter, 130 when
+interrupted (every node stopped either way).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.experiment import shm
 from hadamard_contact_ros.experiment.domain import DomainLease
 from hadamard_contact_ros.experiment.errors import ExperimentError
@@ -192,7 +194,7 @@ def cli_main(prog: str, body: Callable[[], int | None]) -> None:
     except ParameterError as e:
         _say(f'{prog}: parameter error: {e}')
         sys.exit(2)
-    except ExperimentError as e:
+    except (ExperimentError, BagError, OSError) as e:
         _say(f'{prog}: FAILED: {e}')
         sys.exit(1)
     sys.exit(code or 0)

@@ -27,15 +27,48 @@ def _flatten(d: dict[str, Any], prefix: str = '') -> dict[str, Any]:
     return out
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses a key given twice in one mapping (YAML would keep the last one
+    silently, so a value meant to be changed may not be the one used)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            line = key_node.start_mark.line + 1
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f'key {key!r} given twice (lines {seen[key]} and {line})', key_node.start_mark)
+            seen[key] = line
+        return super().construct_mapping(node, deep)
+
+
+def parse_yaml(text: str, what: str) -> Any:
+    """``text`` parsed as YAML with every key unique; :class:`ParameterError` with one line otherwise."""
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader
+    except yaml.MarkedYAMLError as e:
+        where = f' at line {e.problem_mark.line + 1}, column {e.problem_mark.column + 1}' if e.problem_mark else ''
+        why = ' '.join(str(x) for x in (e.context, e.problem) if x)
+        raise ParameterError(f'{what} is not valid YAML{where}: {" ".join(why.split())}') from None
+    except yaml.YAMLError as e:
+        raise ParameterError(f'{what} is not valid YAML: {" ".join(str(e).split())}') from None
+
+
 def load_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
     """All node sections of a params file as ``{node_name: {param: value}}`` (names without ``/``)."""
     path = Path(path)
     try:
-        doc = yaml.safe_load(path.read_text())
+        text = path.read_text(encoding='utf-8')
     except FileNotFoundError:
         raise ParameterError(f'params file {path} does not exist') from None
-    except yaml.YAMLError as e:
-        raise ParameterError(f'params file {path} is not valid YAML: {e}') from None
+    except IsADirectoryError:
+        raise ParameterError(f'params file {path} is a directory') from None
+    except UnicodeDecodeError as e:
+        raise ParameterError(f'params file {path} is not UTF-8 text (byte {e.start}: {e.reason})') from None
+    except OSError as e:
+        raise ParameterError(f'params file {path} cannot be read: {e.strerror}') from None
+    doc = parse_yaml(text, f'params file {path}')
     if not isinstance(doc, dict):
         raise ParameterError(f'params file {path}: expected a mapping of node names at the top')
     out: dict[str, dict[str, Any]] = {}
