@@ -39,3 +39,73 @@ def test_wait_for_line_does_not_take_the_command_line_for_the_node_s_output(tmp_
     sup.start('node', [sys.executable, '-c', 'import sys; sys.exit(3)', '--out', 'runs/recording1'])
     with pytest.raises(ExperimentError, match='exited with code 3 before it was ready'):
         sup.wait_for_line('node', 'recording', timeout=60.0)
+
+
+HOST = """
+import sys, threading, time
+from pathlib import Path
+from hadamard_contact_ros.experiment.domain import DomainLease
+from hadamard_contact_ros.experiment.supervisor import Supervisor
+lease = DomainLease()
+sup = Supervisor(Path(sys.argv[1]), {'PYTHONPATH': sys.argv[3]}, keep_fds=[lease.fd])
+child = [sys.executable, '-c', sys.argv[2]]
+if sys.argv[4] == 'thread':  # no PR_SET_PDEATHSIG from a thread that is not the process's: the lifeline only
+    t = threading.Thread(target=sup.start, args=('node', child)); t.start(); t.join()
+else:
+    sup.start('node', child)
+lease.release()  # the runner's own descriptor: the child's keeps the id
+print(lease.domain_id, flush=True)
+time.sleep(600)
+"""
+
+LIFELINE_CHILD = """
+import signal, sys, time
+from hadamard_contact_ros.ros import lifeline
+signal.signal(signal.SIGTERM, lambda *a: (print('got SIGTERM', flush=True), sys.exit(5)))
+lifeline.watch()
+print('handler' + ' installed', flush=True)
+while True:
+    time.sleep(0.05)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return open(f'/proc/{pid}/stat').read().split(') ')[1][0] != 'Z'
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize('how', ['main', 'thread'])
+def test_a_child_dies_with_its_supervisor_and_holds_the_domain_until_then(tmp_path, how):
+    """SIGKILL of the supervising process: its child gets SIGTERM (PR_SET_PDEATHSIG from the main thread;
+    the lifeline's end-of-file from any thread). The child held stopped until then proves the id stays
+    leased while it lives, whoever released the runner's descriptor."""
+    import json
+    import os
+    import subprocess
+
+    from hadamard_contact_ros.experiment.domain import DomainLease
+
+    logs = tmp_path / 'logs'
+    repo = str(__import__('pathlib').Path(__file__).resolve().parents[1])
+    host = subprocess.Popen([sys.executable, '-c', HOST, str(logs), LIFELINE_CHILD, repo, how],
+                            stdout=subprocess.PIPE, text=True)
+    domain = int(host.stdout.readline())
+    pid = json.loads((logs / 'pids.json').read_text())['node']
+    deadline = time.monotonic() + 60
+    while 'handler installed' not in (logs / 'node.log').read_text() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    os.kill(pid, signal.SIGSTOP)
+    host.kill()
+    host.wait()
+    with DomainLease(preferred=domain) as other:
+        assert other.domain_id != domain  # the stopped child still holds it
+    os.kill(pid, signal.SIGCONT)
+    deadline = time.monotonic() + 60
+    while _alive(pid) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert not _alive(pid)
+    assert 'got SIGTERM' in (logs / 'node.log').read_text()
+    with DomainLease(preferred=domain) as again:
+        assert again.domain_id == domain
