@@ -134,6 +134,9 @@ class Supervisor:
     def stop(self, names: Sequence[str], grace: float = 10.0) -> dict[str, int]:
         """SIGINT the named processes, SIGKILL whatever is left after ``grace`` s; their exit codes.
 
+        Once :attr:`hurry` is set, the nodes still running get a second SIGINT (a node then stops draining
+        and waiting for acknowledgements) and :data:`HURRIED_GRACE` s before SIGKILL.
+
         Each SIGINT is followed by SIGCONT: a stopped process (SIGSTOP, ^Z, a debugger's halt) keeps SIGINT
         pending until it runs again, so without it a hung node always cost the whole grace before SIGKILL.
         """
@@ -143,10 +146,15 @@ class Supervisor:
                 _signal_group(p.pid, signal.SIGINT)
                 _signal_group(p.pid, signal.SIGCONT)
         deadline = time.monotonic() + grace
+        hurried = False
         for p in procs:
             while p.poll() is None and time.monotonic() < deadline:
-                if self.hurry:
+                if self.hurry and not hurried:  # a node's second SIGINT: no more draining nor acknowledging
+                    hurried = True
                     deadline = min(deadline, time.monotonic() + HURRIED_GRACE)
+                    for q in procs:
+                        if q.poll() is None:
+                            _signal_group(q.pid, signal.SIGINT)
                 time.sleep(0.02)
         for p in procs:
             if p.poll() is None:

@@ -62,6 +62,10 @@ anything shorter can lose the tail of a run for a recorder that fell behind (mea
 601 states with a 1 s wait, all of them with this one)."""
 
 
+ACK_POLL = 0.1
+"""Seconds of one turn of :func:`wait_for_acks` (a reader that left is noticed, a second signal obeyed)."""
+
+
 class StartupError(Exception):
     """A node cannot start; the message is the one line printed, ``exit_code`` the process's code."""
 
@@ -123,9 +127,6 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
             executor.spin_once(timeout_sec=spin_timeout if latch is None else min(spin_timeout, 0.05))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    finally:
-        if latch is not None:
-            latch.restore()
     code = max([int(getattr(n, 'exit_code', 0)) for n in nodes] + [0])
     for n in nodes:
         close = getattr(n, 'close', None)
@@ -135,7 +136,10 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
             except Exception as e:  # noqa: BLE001 - report and go on closing the others
                 print(f'{n.get_name()}: error while closing: {e}', file=sys.stderr)
                 code = code or 1
-    wait_for_acks([pub for n in nodes for pub in n.publishers], ACK_TIMEOUT)
+    wait_for_acks([pub for n in nodes for pub in n.publishers], ACK_TIMEOUT,
+                  lambda: latch is not None and latch.count >= 2)
+    if latch is not None:
+        latch.restore()  # only now: a second signal while acknowledging only cuts the wait short
     try:
         executor.shutdown(timeout_sec=1.0)
     except Exception:  # noqa: BLE001
@@ -146,20 +150,22 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
     return code
 
 
-def wait_for_acks(publishers: Sequence, timeout: float) -> None:
-    """Wait until the publishers' reliable samples are acknowledged, ``timeout`` s for all of them together.
+def wait_for_acks(publishers: Sequence, timeout: float, cancelled: Callable[[], bool] = lambda: False) -> None:
+    """Wait until the publishers' reliable samples are acknowledged, ``timeout`` s for all of them together,
+    or until ``cancelled()`` (a second signal).
 
-    A publisher without a matched subscription has no one to wait for and is skipped; each of the others
-    gets what is left of the shared time (at least a few milliseconds, to be asked at all).
+    A publisher without a matched subscription has no one to wait for and is skipped; the others are
+    asked in turns of at most :data:`ACK_POLL` s, each with what is left of the shared time.
     """
     if not rclpy.ok():
         return
     end = time.monotonic() + timeout
     for pub in publishers:
         try:
-            if pub.get_subscription_count() == 0:
-                continue
-            pub.wait_for_all_acked(Duration(seconds=max(end - time.monotonic(), 0.005)))
+            while not cancelled() and pub.get_subscription_count() > 0:
+                left = end - time.monotonic()
+                if pub.wait_for_all_acked(Duration(seconds=max(min(left, ACK_POLL), 0.005))) or left <= 0:
+                    break
         except Exception:  # noqa: BLE001 - best effort on the way out
             pass
 
