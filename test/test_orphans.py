@@ -7,9 +7,11 @@ every wait is a generous bound, never the thing asserted."""
 from __future__ import annotations
 
 import json
+import os
 import random
 import signal
 import time
+from pathlib import Path
 
 import pytest
 
@@ -45,6 +47,20 @@ def _leased_elsewhere(domain: int) -> bool:
         return lease.domain_id != domain
 
 
+def _holders(domain: int) -> set[int]:
+    """Processes that have the lock file of ``domain`` open (other tests on the machine may lease the id
+    again as soon as it is free, so "free" is checked as "held by no process of this run")."""
+    lock = f'hadamard_contact_ros-domain-{domain}.lock'
+    out = set()
+    for fd_dir in Path('/proc').glob('[0-9]*/fd'):
+        try:
+            if any(os.readlink(fd).endswith(lock) for fd in fd_dir.iterdir()):
+                out.add(int(fd_dir.parent.name))
+        except OSError:
+            continue
+    return out
+
+
 @pytest.mark.parametrize('sigs', [(signal.SIGINT, signal.SIGINT), (signal.SIGHUP,), (signal.SIGTERM, signal.SIGHUP)],
                          ids=['second-ctrl-c', 'sighup', 'sigterm-then-sighup'])
 def test_an_interrupted_run_stops_every_node_before_it_says_so(tmp_path, sigs):
@@ -64,7 +80,7 @@ def test_an_interrupted_run_stops_every_node_before_it_says_so(tmp_path, sigs):
     assert err.strip().splitlines()[-1] == 'bilateral: interrupted; every node was stopped'
     assert no_process_left(pids) == []
     assert set(_exits(out)) == set(pids)
-    assert not _leased_elsewhere(domain)
+    assert not _holders(domain) & set(pids.values())
 
 
 def test_a_killed_runner_takes_its_nodes_and_holds_the_domain_until_the_last_is_gone(tmp_path):
@@ -82,11 +98,11 @@ def test_a_killed_runner_takes_its_nodes_and_holds_the_domain_until_the_last_is_
         others = {n: q for n, q in pids.items() if q != held}
         wait_for(lambda: no_process_left(others) == [], 120, 'the other nodes to exit')
         assert no_process_left({'operator': held}) == ['operator']
-        assert _leased_elsewhere(domain)
+        assert held in _holders(domain) and _leased_elsewhere(domain)
     finally:
         signal_pid(held, signal.SIGCONT)
     wait_for(lambda: no_process_left(pids) == [], 120, 'the held node to exit')
-    assert not _leased_elsewhere(domain)
+    assert not _holders(domain) & set(pids.values())
     with open_bag(out / 'bag') as bag:  # closed by the recorder itself, not by reindex
         assert bag.info.message_count > 0
 
