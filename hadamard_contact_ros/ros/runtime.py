@@ -219,12 +219,14 @@ def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, pro
             opts = parse_own_args(argv, prog, extra)
             if drain_on_signal:
                 from rclpy.signals import SignalHandlerOptions
+                latch = _SignalLatch()  # before init: a SIGINT while Fast DDS sets up is taken after it
                 rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-                latch = _SignalLatch()
             else:
                 rclpy.init(args=argv)
     except rclpy_implementation.RCLError as e:
         held.text = ''
+        if latch is not None:
+            latch.restore()
         print(f'{prog}: bad --ros-args: {_rcl_message(e)}', file=sys.stderr)
         return 2
     finally:
