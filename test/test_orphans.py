@@ -80,7 +80,7 @@ def test_an_interrupted_run_stops_every_node_before_it_says_so(tmp_path, sigs):
     assert err.strip().splitlines()[-1] == 'bilateral: interrupted; every node was stopped'
     assert no_process_left(pids) == []
     assert set(_exits(out)) == set(pids)
-    assert not _holders(domain) & set(pids.values())
+    wait_for(lambda: not _holders(domain) & set(pids.values()), 60, 'the last thread of the run to exit')
 
 
 def test_a_killed_runner_takes_its_nodes_and_holds_the_domain_until_the_last_is_gone(tmp_path):
@@ -102,7 +102,7 @@ def test_a_killed_runner_takes_its_nodes_and_holds_the_domain_until_the_last_is_
     finally:
         signal_pid(held, signal.SIGCONT)
     wait_for(lambda: no_process_left(pids) == [], 120, 'the held node to exit')
-    assert not _holders(domain) & set(pids.values())
+    wait_for(lambda: not _holders(domain) & set(pids.values()), 60, 'the last thread of the run to exit')
     with open_bag(out / 'bag') as bag:  # closed by the recorder itself, not by reindex
         assert bag.info.message_count > 0
 

@@ -70,10 +70,16 @@ while True:
 
 
 def _alive(pid: int) -> bool:
-    try:
-        return open(f'/proc/{pid}/stat').read().split(') ')[1][0] != 'Z'
-    except OSError:
-        return False
+    """Whether any thread of ``pid`` still runs (a group leader is a zombie while its other threads exit,
+    and those still hold the process's descriptors)."""
+    import glob
+    for stat in glob.glob(f'/proc/{pid}/task/*/stat'):
+        try:
+            if open(stat).read().rsplit(') ', 1)[1][0] not in 'ZX':
+                return True
+        except OSError:
+            continue
+    return False
 
 
 @pytest.mark.parametrize('how', ['main', 'thread'])

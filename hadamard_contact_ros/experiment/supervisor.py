@@ -8,10 +8,12 @@ node names to process ids while the run goes (for users, and for fault-injection
 
 Nodes die with the supervisor whatever kills it, even SIGKILL, by two independent means:
 
-* ``PR_SET_PDEATHSIG`` (``prctl`` in the child between fork and exec): the kernel sends the child SIGTERM,
-  which nodes take like SIGINT (drain, close the bag), when the thread that forked it ends. It is tied to
-  that thread, not to the process, so it is set only when :meth:`Supervisor.start` runs on the main
-  thread (whose end is the process's); if the parent died before ``prctl``, the child signals itself.
+* ``PR_SET_PDEATHSIG``: the kernel sends the child SIGTERM, which nodes take like SIGINT (drain, close
+  the bag), when the thread that forked it ends. It is tied to that thread, not to the process, so it is
+  asked for only when :meth:`Supervisor.start` runs on the main thread (whose end is the process's):
+  ``prctl`` in the child between fork and exec when this process has no other thread (a ``preexec_fn``
+  is not safe with threads), and by the node runtime itself at start (``$HCR_PDEATHSIG``); if the parent
+  died before ``prctl``, the child signals itself.
 * a **lifeline**: the read end of a pipe whose write end only the supervisor holds, given to every child
   as the descriptor in ``$HCR_LIFELINE_FD``; it reads end-of-file when the supervisor is gone, from any
   thread and after any death (the node runtime watches it: SIGTERM unless the kernel sent one already,
@@ -23,23 +25,20 @@ last process of the run has exited.
 
 from __future__ import annotations
 
-import ctypes
+import functools
 import json
 import os
 import signal
 import subprocess
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.files import write_atomic
-from hadamard_contact_ros.ros.lifeline import ENV_FD, ENV_PDEATHSIG
-
-PR_SET_PDEATHSIG = 1
-_LIBC = ctypes.CDLL(None, use_errno=True)  # loaded here: the child between fork and exec only calls it
+from hadamard_contact_ros.ros.lifeline import ENV_FD, ENV_PDEATHSIG, die_with_parent
 
 
 @dataclass
@@ -65,15 +64,6 @@ class Proc:
         return '\n'.join('    ' + t for t in text[-lines:])
 
 
-def _die_with_parent(parent: int) -> Callable[[], None]:
-    """The child's ``preexec_fn``: SIGTERM when the forking thread ends; at once if it is gone already."""
-    def preexec() -> None:
-        _LIBC.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
-        if os.getppid() != parent:
-            os.kill(os.getpid(), signal.SIGTERM)
-    return preexec
-
-
 class Supervisor:
     def __init__(self, logs: Path, env: dict[str, str], keep_fds: Sequence[int] = ()) -> None:
         self.logs = logs
@@ -93,10 +83,11 @@ class Supervisor:
         env = {**self.env, ENV_FD: str(self._lifeline_r)}
         main = threading.current_thread() is threading.main_thread()
         if main:
-            env[ENV_PDEATHSIG] = str(int(signal.SIGTERM))
+            env[ENV_PDEATHSIG] = str(os.getpid())
+        alone = main and threading.active_count() == 1
         p = subprocess.Popen(list(argv), stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                              env=env, start_new_session=True, pass_fds=(self._lifeline_r, *self.keep_fds),
-                             preexec_fn=_die_with_parent(os.getpid()) if main else None)
+                             preexec_fn=functools.partial(die_with_parent, os.getpid()) if alone else None)
         fh.close()
         proc = Proc(name, list(argv), log, p)
         self.procs[name] = proc
