@@ -17,6 +17,7 @@ from __future__ import annotations
 import ctypes
 import os
 import signal
+import stat
 import threading
 import time
 
@@ -45,7 +46,8 @@ def watch(env: dict[str, str] | None = None) -> threading.Thread | None:
         die_with_parent(int(parent))
     try:
         fd = int(env[ENV_FD])
-        os.fstat(fd)
+        if not stat.S_ISFIFO(os.fstat(fd).st_mode):
+            return None  # not the runner's pipe (the variable came through some other process's environment)
     except (KeyError, ValueError, OSError):
         return None
     signalled = ENV_PDEATHSIG in env
