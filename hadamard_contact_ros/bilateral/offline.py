@@ -12,9 +12,18 @@ from pathlib import Path
 from typing import Any
 
 from hadamard_contact_ros.bilateral.bag_io import write_run_bag
-from hadamard_contact_ros.bilateral.config import load_config, parse_overrides
+from hadamard_contact_ros.bilateral.config import BilateralConfig, load_config, parse_overrides
 from hadamard_contact_ros.bilateral.report import report_comparison, report_run
 from hadamard_contact_ros.bilateral.simulate import BilateralRun, simulate
+from hadamard_contact_ros.params.errors import ParameterError
+
+
+def check_steps(cfg: BilateralConfig) -> None:
+    """Refuse a run without a single control period (``duration`` below ``ts``): it could record nothing to
+    analyse, and the error would come only after the run."""
+    if cfg.steps < 1:
+        raise ParameterError(f'duration={cfg.master.duration:g} s is shorter than one control period '
+                             f'(ts={cfg.master.ts:g} s): the run would have no step')
 
 
 def run_offline(config: Path, controllers: list[str], sets: list[str], out: Path, storage: str,

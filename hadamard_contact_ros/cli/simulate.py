@@ -18,6 +18,7 @@ from pathlib import Path
 
 from hadamard_contact_ros.bilateral import offline as bilateral_offline
 from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, load_config, parse_overrides
+from hadamard_contact_ros.experiment.cli_args import Parser, out_problem, usage_error
 from hadamard_contact_ros.experiment.cli_args import controllers_arg, default_out, foot_run_sets
 from hadamard_contact_ros.experiment.runner import cli_main
 from hadamard_contact_ros.foot import offline as foot_offline
@@ -28,7 +29,7 @@ PROG = 'simulate'
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog=PROG, description=(__doc__ or '').split('\n\n')[0])
+    ap = Parser(prog=PROG, description=(__doc__ or '').split('\n\n')[0])
     ap.add_argument('--system', choices=('bilateral', 'paddle_foot'), default='bilateral')
     ap.add_argument('--config', type=Path, default=None,
                     help=f'params file (default: {DEFAULT_CONFIG} or {FOOT_CONFIG})')
@@ -52,12 +53,20 @@ def parser() -> argparse.ArgumentParser:
 
 def _run(a: argparse.Namespace) -> int:
     if a.system == 'paddle_foot':
+        problem = out_problem(a.out, [('icem' if icem else 'baseline') for icem in foot_offline.ICEM_CHOICES[a.icem]])
+        if problem:
+            usage_error(PROG, problem)
         out = a.out or default_out(f'paddle_foot-{a.terrain or "default"}-{a.icem}-offline')
         runs = {icem: foot_run_sets(a, icem) for icem in foot_offline.ICEM_CHOICES[a.icem]}
         return foot_offline.run_offline(a.config or FOOT_CONFIG, runs, out, a.storage, not a.no_bag,
                                         not a.no_figures, prog=PROG)
     config = a.config or DEFAULT_CONFIG
-    controllers = a.controller or [load_config(config, parse_overrides(a.set)).controller.controller]
+    cfg = load_config(config, parse_overrides(a.set))
+    bilateral_offline.check_steps(cfg)
+    controllers = a.controller or [cfg.controller.controller]
+    problem = out_problem(a.out, controllers if not a.no_bag else [])
+    if problem:
+        usage_error(PROG, problem)
     out = a.out or default_out('-'.join(controllers) + '-offline')
     return bilateral_offline.run_offline(config, controllers, a.set, out, a.storage, not a.no_bag, prog=PROG)
 

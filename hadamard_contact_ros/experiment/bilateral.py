@@ -26,10 +26,17 @@ import yaml
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.bag_io import run_from_bag
 from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, NODES, load_config, parse_overrides
-from hadamard_contact_ros.bilateral.offline import run_offline
+from hadamard_contact_ros.bilateral.offline import check_steps, run_offline
 from hadamard_contact_ros.bilateral.report import report_comparison, report_run
 from hadamard_contact_ros.experiment import runner
-from hadamard_contact_ros.experiment.cli_args import add_common_args, controllers_arg, default_out
+from hadamard_contact_ros.experiment.cli_args import (
+    Parser,
+    add_common_args,
+    controllers_arg,
+    default_out,
+    out_problem,
+    usage_error,
+)
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.experiment.graph import NodeSpec
 from hadamard_contact_ros.params.yaml_file import load_params_file
@@ -105,7 +112,7 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(prog='bilateral.sh', description=__doc__.split('\n\n')[0])
+    ap = Parser(prog='bilateral.sh', description=__doc__.split('\n\n')[0])
     ap.add_argument('--controller', type=controllers_arg, default=['modal'],
                     help='controller(s), comma separated: modal, position_symmetric, position_symmetric_dob')
     ap.add_argument('--duration', type=float, default=None, help='simulated seconds (default: params file)')
@@ -116,6 +123,9 @@ def main(argv: list[str] | None = None) -> None:
                     all_in_one_help='all nodes in one process, one executor',
                     real_time_help='pace to the wall clock (lockstep) or the timer speed-up (free running)')
     a = ap.parse_args(argv)
+    problem = out_problem(a.out, a.controller)
+    if problem:
+        usage_error(ap.prog, problem)
     runner.cli_main('bilateral', lambda: _run(a))
 
 
@@ -131,7 +141,7 @@ def _run(a: argparse.Namespace) -> int | None:
     if a.timing is not None:
         sets += [f'{n}.timing={a.timing}' for n in RESPONDERS]
     out = a.out or default_out('-'.join(a.controller) + ('-offline' if a.offline else ''))
-    load_config(a.config, parse_overrides(sets))  # fail fast on a bad value, before any process starts
+    check_steps(load_config(a.config, parse_overrides(sets)))  # fail fast, before any process starts
     if a.offline:
         return run_offline(a.config, a.controller, sets, out, a.storage, True, prog='bilateral')
     runs, metrics = {}, {}

@@ -30,7 +30,7 @@ from typing import Any
 import yaml
 
 from hadamard_contact_ros.experiment import runner
-from hadamard_contact_ros.experiment.cli_args import add_common_args, default_out
+from hadamard_contact_ros.experiment.cli_args import Parser, add_common_args, default_out, out_problem, usage_error
 from hadamard_contact_ros.experiment.cli_args import foot_run_sets as run_sets
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.experiment.graph import NodeSpec
@@ -87,7 +87,7 @@ def run_graph(config: Path, sets: list[str], out: Path, storage: str, all_in_one
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog='paddle_foot.sh', description=__doc__.split('\n\n')[0])
+    ap = Parser(prog='paddle_foot.sh', description=__doc__.split('\n\n')[0])
     ap.add_argument('--icem', choices=tuple(MODES), default='true',
                     help='true: ICEM, false: the position-controlled baseline, both: one run of each')
     ap.add_argument('--terrain', choices=TERRAINS, default=None, help='terrain of every landing '
@@ -104,7 +104,11 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> None:
-    a = parser().parse_args(argv)
+    ap = parser()
+    a = ap.parse_args(argv)
+    problem = out_problem(a.out, [('icem' if icem else 'baseline') for icem in MODES[a.icem]])
+    if problem:
+        usage_error(ap.prog, problem)
     runner.cli_main('paddle_foot', lambda: _run(a))
 
 

@@ -1,17 +1,36 @@
 """Start node processes, watch them, stop them by PID: SIGINT first, SIGKILL last.
 
 A :class:`Supervisor` owns every process it starts (each in its own process group, so a node's children
-go with it) and leaves none behind: :meth:`stop_all` runs on exit, on error and on SIGINT/SIGTERM of the
-experiment itself. Output of each node goes to ``<logs>/<name>.log``; ``<logs>/pids.json`` maps node names
-to process ids while the run goes (for users, and for fault-injection tests).
+go with it) and leaves none behind: :meth:`stop_all` runs on exit, on error and on SIGINT/SIGTERM/SIGHUP
+of the experiment itself. Output of each node goes to ``<logs>/<name>.log``; ``<logs>/pids.json`` maps
+node names to process ids while the run goes (for users, and for fault-injection tests), and
+``<logs>/exits.json`` their exit codes once stopped (negative: the signal that ended it; -9 is SIGKILL).
+
+Nodes die with the supervisor whatever kills it, even SIGKILL, by two independent means:
+
+* ``PR_SET_PDEATHSIG``: the kernel sends the child SIGTERM, which nodes take like SIGINT (drain, close
+  the bag), when the thread that forked it ends. It is tied to that thread, not to the process, so it is
+  asked for only when :meth:`Supervisor.start` runs on the main thread (whose end is the process's):
+  ``prctl`` in the child between fork and exec when this process has no other thread (a ``preexec_fn``
+  is not safe with threads), and by the node runtime itself at start (``$HCR_PDEATHSIG``); if the parent
+  died before ``prctl``, the child signals itself.
+* a **lifeline**: the read end of a pipe whose write end only the supervisor holds, given to every child
+  as the descriptor in ``$HCR_LIFELINE_FD``; it reads end-of-file when the supervisor is gone, from any
+  thread and after any death (the node runtime watches it: SIGTERM unless the kernel sent one already,
+  SIGKILL after :data:`~hadamard_contact_ros.ros.lifeline.GRACE` s if the node is still there).
+
+``keep_fds`` (the domain lease's lock) are inherited by every child, so what they hold lasts until the
+last process of the run has exited.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import signal
 import subprocess
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -19,6 +38,7 @@ from pathlib import Path
 
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.files import write_atomic
+from hadamard_contact_ros.ros.lifeline import ENV_FD, ENV_PDEATHSIG, die_with_parent
 
 
 @dataclass
@@ -45,10 +65,14 @@ class Proc:
 
 
 class Supervisor:
-    def __init__(self, logs: Path, env: dict[str, str]) -> None:
+    def __init__(self, logs: Path, env: dict[str, str], keep_fds: Sequence[int] = ()) -> None:
         self.logs = logs
         self.env = env
+        self.keep_fds = tuple(keep_fds)
         self.procs: dict[str, Proc] = {}
+        self.hurry = False
+        """Set (by a second interrupt) to cut the grace of :meth:`stop` short; every node is still stopped."""
+        self._lifeline_r, self._lifeline_w = os.pipe()
         logs.mkdir(parents=True, exist_ok=True)
 
     def start(self, name: str, argv: Sequence[str]) -> Proc:
@@ -56,8 +80,14 @@ class Supervisor:
         fh = open(log, 'w')  # noqa: SIM115 - the child owns it
         fh.write('$ ' + ' '.join(argv) + '\n')
         fh.flush()
+        env = {**self.env, ENV_FD: str(self._lifeline_r)}
+        main = threading.current_thread() is threading.main_thread()
+        if main:
+            env[ENV_PDEATHSIG] = str(os.getpid())
+        alone = main and threading.active_count() == 1
         p = subprocess.Popen(list(argv), stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                             env=self.env, start_new_session=True)
+                             env=env, start_new_session=True, pass_fds=(self._lifeline_r, *self.keep_fds),
+                             preexec_fn=functools.partial(die_with_parent, os.getpid()) if alone else None)
         fh.close()
         proc = Proc(name, list(argv), log, p)
         self.procs[name] = proc
@@ -95,6 +125,9 @@ class Supervisor:
     def stop(self, names: Sequence[str], grace: float = 10.0) -> dict[str, int]:
         """SIGINT the named processes, SIGKILL whatever is left after ``grace`` s; their exit codes.
 
+        Once :attr:`hurry` is set, the nodes still running get a second SIGINT (a node then stops draining
+        and waiting for acknowledgements) and :data:`HURRIED_GRACE` s before SIGKILL.
+
         Each SIGINT is followed by SIGCONT: a stopped process (SIGSTOP, ^Z, a debugger's halt) keeps SIGINT
         pending until it runs again, so without it a hung node always cost the whole grace before SIGKILL.
         """
@@ -104,8 +137,15 @@ class Supervisor:
                 _signal_group(p.pid, signal.SIGINT)
                 _signal_group(p.pid, signal.SIGCONT)
         deadline = time.monotonic() + grace
+        hurried = False
         for p in procs:
             while p.poll() is None and time.monotonic() < deadline:
+                if self.hurry and not hurried:  # a node's second SIGINT: no more draining nor acknowledging
+                    hurried = True
+                    deadline = min(deadline, time.monotonic() + HURRIED_GRACE)
+                    for q in procs:
+                        if q.poll() is None:
+                            _signal_group(q.pid, signal.SIGINT)
                 time.sleep(0.02)
         for p in procs:
             if p.poll() is None:
@@ -113,7 +153,18 @@ class Supervisor:
                 p.popen.wait(timeout=5)
             else:
                 _signal_group(p.pid, signal.SIGKILL)  # stray children of an exited node
+        exits = {n: q.poll() for n, q in self.procs.items() if q.poll() is not None}
+        write_atomic(self.logs / 'exits.json', json.dumps(exits) + '\n')
         return {p.name: p.poll() for p in procs}
+
+    def close(self) -> None:
+        """Drop the lifeline: every child still running starts stopping on its own."""
+        for fd in (self._lifeline_r, self._lifeline_w):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        self._lifeline_r = self._lifeline_w = -1
 
     def stop_all(self, grace: float = 10.0) -> dict[str, int]:
         return self.stop(list(self.procs), grace)
@@ -121,6 +172,10 @@ class Supervisor:
     def kill(self, name: str) -> None:
         """SIGKILL one node now (fault injection in tests)."""
         _signal_group(self.procs[name].pid, signal.SIGKILL)
+
+
+HURRIED_GRACE = 2.0
+"""Seconds left to the nodes once :attr:`Supervisor.hurry` is set (a second Ctrl-C), before SIGKILL."""
 
 
 def _signal_group(pid: int, sig: int) -> None:
