@@ -5,11 +5,13 @@
 #                            [--out DIR] [--duration SEC] [--storage mcap|sqlite3] [--offline]
 #                            [--all-in-one] [--executor events|single] [--timing lockstep|free_running]
 #                            [--real-time-factor R] [--set NODE.PARAM=VALUE ...] [--timeout SEC]
+#                            [--side master|slave --domain-id N [--discovery subnet|localhost]]
 #
 # Sets up the venv (.venv) on first use, then runs hadamard_contact_ros.experiment.bilateral: every node
 # its own process in a ROS domain of its own (localhost discovery), a rosbag2 bag in DIR/bag, then
 # DIR/metrics.json and DIR/figures/*.png. Exit 0 on success, 1 naming the node that failed, 2 on a bad
-# parameter. --help lists every option.
+# parameter. --help lists every option. --side runs one side of a run whose other side is on another host
+# (docs/two_hosts.md).
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 py=$("$repo/scripts/setup_env.sh" | tail -n 1)

@@ -4,6 +4,7 @@
         [--out DIR] [--duration SEC] [--storage mcap|sqlite3] [--offline] [--all-in-one]
         [--executor events|single] [--timing lockstep|free_running] [--real-time-factor R]
         [--config FILE] [--set NODE.PARAM=VALUE ...] [--timeout SEC]
+        [--side master|slave --domain-id N [--discovery subnet|localhost] [--peer-timeout SEC]]
 
 Per controller: a domain of its own; ``bag_recorder`` first, then ``bilateral_controller``, ``operator``
 and ``environment``, then the plants (which wait for their subscribers and inputs before step 0). When
@@ -11,12 +12,14 @@ both plants have published their last state and exited 0, the answering nodes ge
 recorder, so it drains and closes the bag. Any node exiting non-zero (or early), or no finish within
 ``--timeout``, stops the run: exit 1 with the node named; the bag recorded so far is kept.
 Outputs: ``DIR/bag``, ``DIR/metrics.json``, ``DIR/figures/*.png``, ``DIR/logs/*.log``, ``DIR/run.json``.
+``--side`` runs one side of a run whose other side is on another host (:mod:`.sides`, docs/two_hosts.md).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -26,7 +29,7 @@ import yaml
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, NODES, load_config, parse_overrides
 from hadamard_contact_ros.cli.simulate import controllers_arg, default_out
-from hadamard_contact_ros.experiment import runner
+from hadamard_contact_ros.experiment import runner, sides
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.experiment.graph import NodeSpec
 from hadamard_contact_ros.params.yaml_file import load_params_file
@@ -74,7 +77,7 @@ def graph_specs(params_file: Path, all_in_one: bool, executor: str) -> list[Node
 
 
 def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage: str, all_in_one: bool,
-              executor: str, timeout: float) -> dict[str, Any]:
+              executor: str, timeout: float, side: sides.Side | None = None) -> dict[str, Any]:
     """One run of the graph; returns the run summary (raises :class:`ExperimentError`)."""
     sets = sets + [f'bilateral_controller.controller={controller}']
     cfg = load_config(config, parse_overrides(sets))
@@ -87,9 +90,13 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
     specs = graph_specs(params_file, all_in_one, executor)
     answering = [s for s in specs if s.name not in PLANTS and not all_in_one]
     finishing = [s for s in specs if s.name in PLANTS or all_in_one]
-    ran = runner.run_processes(runner.Graph(recorder_spec(bag, storage), answering, finishing), out, timeout)
+    if side is not None:
+        ran = sides.run_side(side, specs, recorder_spec(bag, storage), out, timeout, cfg.steps, cfg.master.ts)
+    else:
+        ran = runner.run_processes(runner.Graph(recorder_spec(bag, storage), answering, finishing), out, timeout)
     loop = ran['loop_wall_time_s']
     return {'controller': controller, 'domain_id': ran['domain_id'], 'steps': cfg.steps,
+            **{k: ran[k] for k in ('side', 'watchdog', 'valid', 'reasons') if k in ran},
             'loop_wall_time_s': loop, 'total_wall_time_s': ran['total_wall_time_s'],
             **runner.rates(ran, cfg.steps, cfg.master.ts),
             'all_in_one': all_in_one, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
@@ -111,7 +118,23 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--config', type=Path, default=DEFAULT_CONFIG)
     ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE')
     ap.add_argument('--timeout', type=float, default=600.0, help='wall seconds allowed per run')
+    ap.add_argument('--side', choices=sides.SIDES, default=None,
+                    help='run one side only; the other runs on another host (docs/two_hosts.md)')
+    ap.add_argument('--domain-id', type=int, default=None, help='with --side: the ROS domain of both hosts '
+                    '(default: ROS_DOMAIN_ID)')
+    ap.add_argument('--discovery', choices=tuple(sides.DISCOVERY), default=None,
+                    help='with --side: discovery range (default: ROS_AUTOMATIC_DISCOVERY_RANGE, else subnet)')
+    ap.add_argument('--peer-timeout', type=float, default=120.0,
+                    help='with --side: wall seconds to wait for the other side')
     a = ap.parse_args(argv)
+    a.side_run = None
+    if a.side is not None:
+        if a.offline or a.all_in_one or len(a.controller) > 1:
+            ap.error('--side runs one controller as separate node processes (no --offline, --all-in-one)')
+        try:
+            a.side_run = sides.resolve(a.side, a.domain_id, a.discovery, a.peer_timeout, dict(os.environ))
+        except ValueError as e:
+            ap.error(str(e))
     runner.cli_main('bilateral', lambda: _run(a))
 
 
@@ -126,6 +149,8 @@ def _run(a: argparse.Namespace) -> int | None:
             sets.append(f'{plant}.real_time_factor={a.real_time_factor!r}')
     if a.timing is not None:
         sets += [f'{n}.timing={a.timing}' for n in RESPONDERS]
+    if a.side_run is not None:
+        sets += sides.side_params(a.side_run)
     out = a.out or default_out('-'.join(a.controller) + ('-offline' if a.offline else ''))
     load_config(a.config, parse_overrides(sets))  # fail fast on a bad value, before any process starts
     if a.offline:
@@ -137,8 +162,13 @@ def _run(a: argparse.Namespace) -> int | None:
     for name in a.controller:
         where = out if len(a.controller) == 1 else out / name
         print(f'bilateral: running {name} graph -> {where}', flush=True)
-        summary = run_graph(a.config, name, sets, where, a.storage, a.all_in_one, a.executor, a.timeout)
+        summary = run_graph(a.config, name, sets, where, a.storage, a.all_in_one, a.executor, a.timeout,
+                            a.side_run)
         (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
+        if a.side == 'master':
+            print(f'bilateral: master side: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} '
+                  f'steps/s; the slave side records the bag; wrote {where}', flush=True)
+            return 0
         seen: dict[str, int] = {}
         run = run_from_bag(where / 'bag', hold=a.timing == 'free_running', conflicts='first', report=seen)
         if seen['malformed'] or seen['conflicts']:

@@ -17,6 +17,18 @@ from pathlib import Path
 FIRST, LAST = 1, 101
 
 
+def domain_env(domain_id: int, discovery: str, base: dict[str, str] | None = None) -> dict[str, str]:
+    """The environment of a run's node processes: ``base`` (default ``os.environ``) in ``domain_id`` with
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE=discovery`` (``ROS_STATIC_PEERS``, if set, passes through)."""
+    env = dict(os.environ if base is None else base)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery
+    env.pop('ROS_LOCALHOST_ONLY', None)
+    env.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '1')
+    env.setdefault('PYTHONUNBUFFERED', '1')
+    return env
+
+
 class DomainLease:
     """Holds a domain id until :meth:`release` (or process exit)."""
 
@@ -39,13 +51,7 @@ class DomainLease:
         raise RuntimeError(f'no free ROS domain id in {FIRST}-{LAST} (all locked by other runs)')
 
     def env(self, base: dict[str, str] | None = None) -> dict[str, str]:
-        env = dict(os.environ if base is None else base)
-        env['ROS_DOMAIN_ID'] = str(self.domain_id)
-        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-        env.pop('ROS_LOCALHOST_ONLY', None)
-        env.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '1')
-        env.setdefault('PYTHONUNBUFFERED', '1')
-        return env
+        return domain_env(self.domain_id, 'LOCALHOST', base)
 
     def release(self) -> None:
         if getattr(self, '_fh', None) is not None:

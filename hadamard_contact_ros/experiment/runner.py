@@ -74,18 +74,24 @@ def run_processes(graph: Graph, out: Path, timeout: float) -> dict[str, Any]:
             sup.stop([n for n in sup.procs if n != RECORDER])
             sup.stop([RECORDER], grace=10.0)
             raise
-        codes = sup.stop([n for n in sup.procs if n not in finishing and n != RECORDER])
-        rec = sup.stop([RECORDER], grace=20.0)
-        if rec[RECORDER] != 0:
-            raise ExperimentError(f'{RECORDER} exited with code {rec[RECORDER]} while closing the bag; log '
-                                  f'{sup.procs[RECORDER].log}:\n{sup.procs[RECORDER].log_tail()}')
-        bad = {n: c for n, c in codes.items() if c not in (0, -signal.SIGINT)}
-        if bad:
-            raise ExperimentError('nodes did not stop cleanly on SIGINT: ' +
-                                  ', '.join(f'{n} (exit {c}, log {sup.procs[n].log})' for n, c in bad.items()))
+        stop_cleanly(sup, finishing)
         return {'domain_id': lease.domain_id, 'loop_wall_time_s': t_done - t_loop,
                 'total_wall_time_s': t_done - t_start, 'commands': {n: p.argv for n, p in sup.procs.items()},
                 'loop_timing': loop_timing([sup.procs[n].log for n in finishing])}
+
+
+def stop_cleanly(sup: Supervisor, finishing: Sequence[str]) -> None:
+    """After the finishing nodes' end: SIGINT the answering nodes, then the recorder (if any), so it drains
+    and closes the bag; raises naming a node that did not stop cleanly."""
+    codes = sup.stop([n for n in sup.procs if n not in finishing and n != RECORDER])
+    rec = sup.stop([RECORDER], grace=20.0) if RECORDER in sup.procs else {}
+    if rec.get(RECORDER, 0) != 0:
+        raise ExperimentError(f'{RECORDER} exited with code {rec[RECORDER]} while closing the bag; log '
+                              f'{sup.procs[RECORDER].log}:\n{sup.procs[RECORDER].log_tail()}')
+    bad = {n: c for n, c in codes.items() if c not in (0, -signal.SIGINT)}
+    if bad:
+        raise ExperimentError('nodes did not stop cleanly on SIGINT: ' +
+                              ', '.join(f'{n} (exit {c}, log {sup.procs[n].log})' for n, c in bad.items()))
 
 
 def rates(ran: dict[str, Any], steps: int, ts: float) -> dict[str, Any]:

@@ -1,0 +1,150 @@
+"""Two hosts of a test's own: two network namespaces joined by a veth pair.
+
+:func:`make_two_hosts` creates ``hcr-m-<token>`` (the master host) and ``hcr-s-<token>`` (the slave host),
+with a veth pair between them, addresses of a private /30 on the pair inside the namespaces only, ``lo`` up
+in each and a multicast route over the pair (Fast DDS discovery with ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``
+multicasts to 239.255.0.1). :meth:`TwoHosts.delete` ends whatever still runs in the namespaces (processes
+the test started there, nothing else lives in them) and deletes them, the pair with them.
+
+Run as a script inside a namespace, this file is a step watcher: it joins the domain, and exits 0 printing
+``step K`` once ``/clock`` has passed ``--after`` steps, so a test can act at a step of the run instead of
+at a wall time:
+
+    ip netns exec NS python test/netns_helpers.py watch-clock --after 500 [--ts 0.001] [--timeout 120]
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+SUBNET = ('10.213.0.1/30', '10.213.0.2/30')
+"""The pair's addresses; they exist only inside the test's own namespaces."""
+
+
+class NetnsRefused(RuntimeError):
+    """``ip netns add`` is not allowed here (no root, no CAP_SYS_ADMIN, no netns support)."""
+
+
+def ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+    return subprocess.run(['ip', *args], capture_output=True, text=True, check=check)
+
+
+@dataclass
+class TwoHosts:
+    master_ns: str
+    slave_ns: str
+    master_if: str
+    slave_if: str
+    master_addr: str
+    slave_addr: str
+
+    def exec(self, ns: str, argv: list[str]) -> list[str]:
+        """``argv`` run inside namespace ``ns`` (``ip netns exec`` execs it: the pid is the program's)."""
+        return ['ip', 'netns', 'exec', ns, *argv]
+
+    def bytes_sent(self, ns: str, ifname: str) -> int:
+        """TX bytes of ``ifname`` in ``ns`` (``ip -s link``)."""
+        info = json.loads(ip('-n', ns, '-j', '-s', 'link', 'show', 'dev', ifname).stdout)
+        return int(info[0]['stats64']['tx']['bytes'])
+
+    def cut(self) -> None:
+        """The link down, from the master host's end (the peer loses its carrier too)."""
+        ip('-n', self.master_ns, 'link', 'set', self.master_if, 'down')
+
+    def link_up(self, ns: str, ifname: str) -> bool:
+        info = json.loads(ip('-n', ns, '-j', 'link', 'show', 'dev', ifname).stdout)
+        return 'LOWER_UP' in info[0]['flags']
+
+    def delete(self) -> None:
+        for ns in (self.master_ns, self.slave_ns):
+            _end_processes_in(ns)
+            ip('netns', 'del', ns, check=False)
+
+
+def make_two_hosts() -> TwoHosts:
+    """Create the two namespaces and the link (see the module doc); raises :class:`NetnsRefused` when
+    ``ip netns add`` is refused, ``CalledProcessError`` on any later step (after deleting what was made)."""
+    token = f'{os.getpid() % 100000}{secrets.token_hex(2)}'
+    h = TwoHosts(f'hcr-m-{token}', f'hcr-s-{token}', f'hcm{token}', f'hcs{token}',
+                 SUBNET[0].split('/')[0], SUBNET[1].split('/')[0])
+    r = ip('netns', 'add', h.master_ns, check=False)
+    if r.returncode != 0:
+        raise NetnsRefused(f'`ip netns add` refused: {r.stderr.strip() or r.returncode}')
+    try:
+        ip('netns', 'add', h.slave_ns)
+        ip('link', 'add', h.master_if, 'netns', h.master_ns, 'type', 'veth', 'peer', 'name', h.slave_if,
+           'netns', h.slave_ns)
+        for ns, ifname, addr in ((h.master_ns, h.master_if, SUBNET[0]), (h.slave_ns, h.slave_if, SUBNET[1])):
+            ip('-n', ns, 'link', 'set', 'lo', 'up')
+            ip('-n', ns, 'addr', 'add', addr, 'dev', ifname)
+            ip('-n', ns, 'link', 'set', ifname, 'up')
+            ip('-n', ns, 'route', 'add', '224.0.0.0/4', 'dev', ifname)
+    except BaseException:
+        h.delete()
+        raise
+    return h
+
+
+def _end_processes_in(ns: str, grace: float = 10.0) -> None:
+    """SIGINT the processes in our namespace ``ns``, SIGKILL what is left after ``grace`` s."""
+    def pids() -> list[int]:
+        r = ip('netns', 'pids', ns, check=False)
+        return [int(p) for p in r.stdout.split()] if r.returncode == 0 else []
+    for sig in (signal.SIGINT, signal.SIGKILL):
+        for pid in pids():
+            try:
+                os.kill(pid, sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + grace
+        while pids() and time.monotonic() < deadline:
+            time.sleep(0.05)
+
+
+def watch_clock(after: int, ts: float, timeout: float) -> int:
+    """Exit code 0 once ``/clock`` passed ``after`` steps (printing ``step K``), 3 after ``timeout`` s."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
+
+    from hadamard_contact_ros.ros import qos
+
+    rclpy.init()
+    node = rclpy.create_node('step_watcher')
+    seen = [-1]
+    ts_ns = int(round(ts * 1e9))
+
+    def on_clock(msg: Clock) -> None:
+        seen[0] = max(seen[0], (msg.clock.sec * 1_000_000_000 + msg.clock.nanosec) // ts_ns)
+    node.create_subscription(Clock, '/clock', on_clock, qos.CLOCK)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    print('watching /clock', flush=True)
+    deadline = time.monotonic() + timeout
+    while seen[0] < after and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.01)
+    ok = seen[0] >= after
+    print(f'step {seen[0]}' if ok else f'gave up at step {seen[0]}', flush=True)
+    node.destroy_node()
+    rclpy.shutdown()
+    return 0 if ok else 3
+
+
+if __name__ == '__main__':
+    import argparse
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    ap = argparse.ArgumentParser()
+    ap.add_argument('command', choices=('watch-clock',))
+    ap.add_argument('--after', type=int, required=True)
+    ap.add_argument('--ts', type=float, default=0.001)
+    ap.add_argument('--timeout', type=float, default=120.0)
+    a = ap.parse_args()
+    sys.exit(watch_clock(a.after, a.ts, a.timeout))
