@@ -6,11 +6,11 @@ in each and a multicast route over the pair (Fast DDS discovery with ``ROS_AUTOM
 multicasts to 239.255.0.1). :meth:`TwoHosts.delete` ends whatever still runs in the namespaces (processes
 the test started there, nothing else lives in them) and deletes them, the pair with them.
 
-Run as a script inside a namespace, this file is a step watcher: it joins the domain, and exits 0 printing
-``step K`` once ``/clock`` has passed ``--after`` steps, so a test can act at a step of the run instead of
-at a wall time:
+Run as a script inside a namespace, this file is a step watcher: it joins the domain and prints ``step K``
+once each of ``--topics`` (``/clock``, JointState topics by their stamps) has passed ``--after`` steps (then
+waits to be stopped), so a test can act at a step of the run instead of at a wall time:
 
-    ip netns exec NS python test/netns_helpers.py watch-clock --after 500 [--ts 0.001] [--timeout 120]
+    ip netns exec NS python test/netns_helpers.py watch-steps --topics /clock /slave/joint_states --after 500
 """
 
 from __future__ import annotations
@@ -18,11 +18,12 @@ from __future__ import annotations
 import json
 import os
 import secrets
+import select
 import signal
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 SUBNET = ('10.213.0.1/30', '10.213.0.2/30')
@@ -45,10 +46,14 @@ class TwoHosts:
     slave_if: str
     master_addr: str
     slave_addr: str
+    procs: list[subprocess.Popen] = field(default_factory=list)
+    """What :meth:`spawn` started, stopped first by :meth:`delete`."""
 
-    def exec(self, ns: str, argv: list[str]) -> list[str]:
-        """``argv`` run inside namespace ``ns`` (``ip netns exec`` execs it: the pid is the program's)."""
-        return ['ip', 'netns', 'exec', ns, *argv]
+    def spawn(self, ns: str, argv: list[str], **popen) -> subprocess.Popen:
+        """Start ``argv`` inside namespace ``ns`` (``ip netns exec`` execs it: the pid is the program's)."""
+        p = subprocess.Popen(['ip', 'netns', 'exec', ns, *argv], **popen)
+        self.procs.append(p)
+        return p
 
     def bytes_sent(self, ns: str, ifname: str) -> int:
         """TX bytes of ``ifname`` in ``ns`` (``ip -s link``)."""
@@ -64,8 +69,11 @@ class TwoHosts:
         return 'LOWER_UP' in info[0]['flags']
 
     def delete(self) -> None:
+        """Stop what :meth:`spawn` started (SIGINT: a runner stops its nodes), then anything still in the
+        namespaces (only the test's own processes live there), then delete both."""
+        _end(self.procs, lambda: [p.pid for p in self.procs if p.poll() is None], grace=30.0)
         for ns in (self.master_ns, self.slave_ns):
-            _end_processes_in(ns)
+            _end([], lambda ns=ns: _pids_in(ns), grace=10.0)
             ip('netns', 'del', ns, check=False)
 
 
@@ -93,11 +101,13 @@ def make_two_hosts() -> TwoHosts:
     return h
 
 
-def _end_processes_in(ns: str, grace: float = 10.0) -> None:
-    """SIGINT the processes in our namespace ``ns``, SIGKILL what is left after ``grace`` s."""
-    def pids() -> list[int]:
-        r = ip('netns', 'pids', ns, check=False)
-        return [int(p) for p in r.stdout.split()] if r.returncode == 0 else []
+def _pids_in(ns: str) -> list[int]:
+    r = ip('netns', 'pids', ns, check=False)
+    return [int(p) for p in r.stdout.split()] if r.returncode == 0 else []
+
+
+def _end(procs: list[subprocess.Popen], pids, grace: float) -> None:
+    """SIGINT each process of ``pids()`` by its id, SIGKILL what is left after ``grace`` s; reap ``procs``."""
     for sig in (signal.SIGINT, signal.SIGKILL):
         for pid in pids():
             try:
@@ -107,34 +117,68 @@ def _end_processes_in(ns: str, grace: float = 10.0) -> None:
         deadline = time.monotonic() + grace
         while pids() and time.monotonic() < deadline:
             time.sleep(0.05)
+    for p in procs:
+        try:
+            p.communicate(timeout=5)
+        except (subprocess.TimeoutExpired, ValueError):
+            pass
 
 
-def watch_clock(after: int, ts: float, timeout: float) -> int:
-    """Exit code 0 once ``/clock`` passed ``after`` steps (printing ``step K``), 3 after ``timeout`` s."""
+def wait_for_output(proc: subprocess.Popen, text: str, timeout: float, alive: list[subprocess.Popen]) -> str:
+    """Read ``proc``'s stdout (text mode) until a line holds ``text``; that line. Fails if ``proc`` or one
+    of ``alive`` ends first, or after ``timeout`` s (a generous guard, not the thing tested)."""
+    deadline = time.monotonic() + timeout
+    seen = []
+    while time.monotonic() < deadline:
+        ended = [p for p in (proc, *alive) if p.poll() is not None]
+        if ended:
+            raise AssertionError(f'{ended[0].args} ended ({ended[0].returncode}) while waiting for {text!r}; '
+                                 f'output so far: {seen}')
+        if select.select([proc.stdout], [], [], 0.1)[0]:
+            line = proc.stdout.readline()
+            seen.append(line.rstrip())
+            if text in line:
+                return line
+    raise AssertionError(f'no {text!r} from {proc.args} within {timeout:g} s; output so far: {seen}')
+
+
+def watch_steps(topics: list[str], after: int, ts: float, timeout: float) -> int:
+    """Print ``step K`` once every topic of ``topics`` (``/clock``, or JointState topics by their stamps) has
+    passed ``after`` steps, and wait for SIGINT (exit 0); exit 3 after ``timeout`` s without it."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
 
     from hadamard_contact_ros.ros import qos
 
     rclpy.init()
     node = rclpy.create_node('step_watcher')
-    seen = [-1]
+    seen = dict.fromkeys(topics, -1)
     ts_ns = int(round(ts * 1e9))
 
-    def on_clock(msg: Clock) -> None:
-        seen[0] = max(seen[0], (msg.clock.sec * 1_000_000_000 + msg.clock.nanosec) // ts_ns)
-    node.create_subscription(Clock, '/clock', on_clock, qos.CLOCK)
+    def on(topic: str, stamp) -> None:
+        seen[topic] = max(seen[topic], (stamp.sec * 1_000_000_000 + stamp.nanosec) // ts_ns)
+    for t in topics:
+        if t == '/clock':
+            node.create_subscription(Clock, t, lambda m, t=t: on(t, m.clock), qos.CLOCK)
+        else:
+            node.create_subscription(JointState, t, lambda m, t=t: on(t, m.header.stamp), qos.LOOP)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
-    print('watching /clock', flush=True)
+    print('watching ' + ' '.join(topics), flush=True)
     deadline = time.monotonic() + timeout
-    while seen[0] < after and time.monotonic() < deadline:
+    while min(seen.values()) < after and time.monotonic() < deadline:
         ex.spin_once(timeout_sec=0.01)
-    ok = seen[0] >= after
-    print(f'step {seen[0]}' if ok else f'gave up at step {seen[0]}', flush=True)
+    ok = min(seen.values()) >= after
+    print(f'step {min(seen.values())}' if ok else f'gave up at {seen}', flush=True)
+    try:
+        while ok:
+            time.sleep(0.1)
+    except KeyboardInterrupt:
+        pass
     node.destroy_node()
-    rclpy.shutdown()
+    rclpy.try_shutdown()
     return 0 if ok else 3
 
 
@@ -142,9 +186,10 @@ if __name__ == '__main__':
     import argparse
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     ap = argparse.ArgumentParser()
-    ap.add_argument('command', choices=('watch-clock',))
+    ap.add_argument('command', choices=('watch-steps',))
+    ap.add_argument('--topics', nargs='+', default=['/clock'])
     ap.add_argument('--after', type=int, required=True)
     ap.add_argument('--ts', type=float, default=0.001)
     ap.add_argument('--timeout', type=float, default=120.0)
     a = ap.parse_args()
-    sys.exit(watch_clock(a.after, a.ts, a.timeout))
+    sys.exit(watch_steps(a.topics, a.after, a.ts, a.timeout))

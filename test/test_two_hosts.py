@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -19,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fault_helpers import fault_counters, read_text, wait_for
+from fault_helpers import fault_counters, read_text
 from graph_helpers import REPO
 from hadamard_contact_ros.bag.reader import open_bag
 from hadamard_contact_ros.bilateral import topics as T
@@ -28,7 +29,7 @@ from hadamard_contact_ros.bilateral.config import load_config
 from hadamard_contact_ros.bilateral.simulate import simulate
 from hadamard_contact_ros.experiment.domain import DomainLease
 from hadamard_contact_ros.experiment.sides import lost_link, missing_master_state, resolve, watchdog_trips
-from netns_helpers import NetnsRefused, TwoHosts, make_two_hosts
+from netns_helpers import NetnsRefused, TwoHosts, make_two_hosts, wait_for_output
 
 RUNNER = 'hadamard_contact_ros.experiment.bilateral'
 TS = 0.001
@@ -63,10 +64,9 @@ def side_env() -> dict[str, str]:
 
 def start_side(h: TwoHosts, side: str, domain: int, out: Path, *args: str) -> subprocess.Popen:
     ns = h.master_ns if side == 'master' else h.slave_ns
-    argv = h.exec(ns, [sys.executable, '-m', RUNNER, '--side', side, '--domain-id', str(domain),
-                       '--discovery', 'subnet', '--peer-timeout', '120', '--out', str(out / side), *args])
-    return subprocess.Popen(argv, cwd=REPO, env=side_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    argv = [sys.executable, '-m', RUNNER, '--side', side, '--domain-id', str(domain), '--discovery', 'subnet',
+            '--peer-timeout', '120', '--out', str(out / side), *args]
+    return h.spawn(ns, argv, cwd=REPO, env=side_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def finish(procs: dict[str, subprocess.Popen], timeout: float = 600.0) -> dict[str, tuple[int, str]]:
@@ -208,23 +208,21 @@ def test_free_running_across_two_hosts_reports_its_faults(hosts, domain, tmp_pat
 @pytest.mark.graph
 def test_cutting_the_link_zeroes_the_master_and_fails_naming_the_link(hosts, domain, tmp_path):
     cut_after = 500
-    watcher = subprocess.Popen(hosts.exec(hosts.slave_ns, [
-        sys.executable, str(Path(__file__).with_name('netns_helpers.py')), 'watch-clock', '--after',
-        str(cut_after), '--timeout', '300']), env={**side_env(), 'ROS_DOMAIN_ID': str(domain),
-                                                   'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'},
+    watcher = hosts.spawn(hosts.slave_ns, [
+        sys.executable, str(Path(__file__).with_name('netns_helpers.py')), 'watch-steps', '--topics', '/clock',
+        T.SLAVE_STATE, '--after', str(cut_after), '--timeout', '300'], env={**side_env(), 'ROS_DOMAIN_ID': str(domain),
+                                                  'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'},
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    procs = {'slave': start_side(hosts, 'slave', domain, tmp_path, '--timing', 'free_running')}
-    procs['master'] = start_side(hosts, 'master', domain, tmp_path, '--timing', 'free_running')
-    try:
-        # The step watcher is on the slave host: /clock of step `cut_after` has crossed the link.
-        wait_for(lambda: watcher.poll() is not None, 300, f'/clock to pass step {cut_after}', procs['master'])
-        assert watcher.returncode == 0, watcher.stdout.read()
-        hosts.cut()
-        assert not hosts.link_up(hosts.slave_ns, hosts.slave_if)
-    finally:
-        if watcher.poll() is None:
-            watcher.kill()
-        watcher.communicate()
+    # 5 s: the cut lands mid-run even when one plant starts a second or two before the other.
+    args = ('--timing', 'free_running', '--duration', '5')
+    procs = {'slave': start_side(hosts, 'slave', domain, tmp_path, *args)}
+    procs['master'] = start_side(hosts, 'master', domain, tmp_path, *args)
+    # The step watcher is on the slave host: both plants have run `cut_after` steps (the master's /clock of
+    # that step has crossed the link), so the loop has been closed over the link for that many steps at least.
+    wait_for_output(watcher, 'step ', 300, list(procs.values()))
+    hosts.cut()
+    assert not hosts.link_up(hosts.slave_ns, hosts.slave_if)
+    watcher.send_signal(signal.SIGINT)
     done = finish(procs)
     (m_rc, m_text), (s_rc, s_text) = done['master'], done['slave']
     assert m_rc == 1 and 'FAILED: no /master/effort_command from the slave side since step' in m_text, m_text
@@ -235,7 +233,7 @@ def test_cutting_the_link_zeroes_the_master_and_fails_naming_the_link(hosts, dom
     lost = [t for t in watchdog_trips(read_text(master_log)) if t.topic == T.MASTER_COMMAND and t.resumed is None]
     assert len(lost) == 1, read_text(master_log)
     trip = lost[0]
-    assert trip.step > cut_after and trip.age > trip.timeout
+    assert trip.step > cut_after and trip.age >= trip.timeout  # (> timeout, logged to the ms)
     steps = load_config(tmp_path / 'slave' / 'params.yaml').steps
     assert fault_counters(master_log)['watchdog_steps'] >= steps - trip.step
     assert f'since step {trip.since(TS)}:' in m_text
@@ -256,7 +254,7 @@ def test_cutting_the_link_zeroes_the_master_and_fails_naming_the_link(hosts, dom
     for side in ('master', 'slave'):
         run = json.loads((tmp_path / side / 'run.json').read_text())
         assert run['valid'] is False and 'link lost?' in run['reasons'][0]
-    print(f'\ntwo hosts, link cut after /clock step {cut_after} reached the slave host: master watchdog at '
+    print(f'\ntwo hosts, link cut once both plants passed step {cut_after}: master watchdog at '
           f'step {trip.step} ({trip.age:.3f} s without a command, timeout {trip.timeout:g} s; last command at '
           f'step {trip.since(TS)}), slave watchdog at its step {held[0].step} ({held[0].age:.3f} s), bag: master '
           f'state to step {k_last}')
