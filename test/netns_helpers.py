@@ -132,8 +132,9 @@ def wait_for_output(proc: subprocess.Popen, text: str, timeout: float, alive: li
     while time.monotonic() < deadline:
         ended = [p for p in (proc, *alive) if p.poll() is not None]
         if ended:
-            raise AssertionError(f'{ended[0].args} ended ({ended[0].returncode}) while waiting for {text!r}; '
-                                 f'output so far: {seen}')
+            out = ended[0].communicate()
+            raise AssertionError(f'{ended[0].args} ended ({ended[0].returncode}) while waiting for {text!r}: '
+                                 f'{out}; output so far: {seen}')
         if select.select([proc.stdout], [], [], 0.1)[0]:
             line = proc.stdout.readline()
             seen.append(line.rstrip())

@@ -69,6 +69,15 @@ def start_side(h: TwoHosts, side: str, domain: int, out: Path, *args: str) -> su
     return h.spawn(ns, argv, cwd=REPO, env=side_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+def start_watcher(h: TwoHosts, domain: int, after: int) -> subprocess.Popen:
+    """The step watcher on the slave host: prints ``step K`` once both plants passed step ``after`` (the
+    master's ``/clock`` of that step has crossed the link)."""
+    return h.spawn(h.slave_ns, [sys.executable, str(Path(__file__).with_name('netns_helpers.py')), 'watch-steps',
+                                '--topics', '/clock', T.SLAVE_STATE, '--after', str(after), '--timeout', '300'],
+                   env={**side_env(), 'ROS_DOMAIN_ID': str(domain), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'},
+                   cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
 def finish(procs: dict[str, subprocess.Popen], timeout: float = 600.0) -> dict[str, tuple[int, str]]:
     """Each side's (exit code, stdout + stderr) once it ended."""
     done = {}
@@ -208,11 +217,7 @@ def test_free_running_across_two_hosts_reports_its_faults(hosts, domain, tmp_pat
 @pytest.mark.graph
 def test_cutting_the_link_zeroes_the_master_and_fails_naming_the_link(hosts, domain, tmp_path):
     cut_after = 500
-    watcher = hosts.spawn(hosts.slave_ns, [
-        sys.executable, str(Path(__file__).with_name('netns_helpers.py')), 'watch-steps', '--topics', '/clock',
-        T.SLAVE_STATE, '--after', str(cut_after), '--timeout', '300'], env={**side_env(), 'ROS_DOMAIN_ID': str(domain),
-                                                  'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'},
-        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    watcher = start_watcher(hosts, domain, cut_after)
     # 5 s: the cut lands mid-run even when one plant starts a second or two before the other.
     args = ('--timing', 'free_running', '--duration', '5')
     procs = {'slave': start_side(hosts, 'slave', domain, tmp_path, *args)}
@@ -258,3 +263,31 @@ def test_cutting_the_link_zeroes_the_master_and_fails_naming_the_link(hosts, dom
           f'step {trip.step} ({trip.age:.3f} s without a command, timeout {trip.timeout:g} s; last command at '
           f'step {trip.since(TS)}), slave watchdog at its step {held[0].step} ({held[0].age:.3f} s), bag: master '
           f'state to step {k_last}')
+
+
+@pytest.mark.graph
+def test_cutting_the_link_in_lockstep_stalls_both_sides_naming_the_link(hosts, domain, tmp_path):
+    """Lockstep: the plant waiting for the other host's input stalls (``stall_timeout``) and each side ends
+    with exit 1 naming the link; the bag holds every step up to the cut."""
+    cut_after = 300
+    watcher = start_watcher(hosts, domain, cut_after)
+    # Paced to the wall clock, so that the run is still going when the watcher reports.
+    args = ('--duration', '3', '--real-time-factor', '1', '--set', 'master_plant.stall_timeout=5.0',
+            '--set', 'slave_plant.stall_timeout=5.0')
+    procs = {'slave': start_side(hosts, 'slave', domain, tmp_path, *args)}
+    procs['master'] = start_side(hosts, 'master', domain, tmp_path, *args)
+    wait_for_output(watcher, 'step ', 300, list(procs.values()))
+    hosts.cut()
+    watcher.send_signal(signal.SIGINT)
+    done = finish(procs)
+    (m_rc, m_text), (s_rc, s_text) = done['master'], done['slave']
+    m = re.search(r'FAILED: no /master/effort_command from the slave side since step (\d+): link lost\? '
+                  r'\(master_plant stalled', m_text)
+    assert m_rc == 1 and m, m_text
+    s = re.search(r'FAILED: no /master/joint_states from the master side since step (\d+) \(of 3000\): link lost\? '
+                  r'\(slave_plant stalled', s_text)
+    assert s_rc == 1 and s, s_text
+    master_steps = steps_in_bag(tmp_path / 'slave' / 'bag', T.MASTER_STATE)
+    assert master_steps == list(range(int(s[1]) + 1)) and cut_after <= int(s[1]) < 3000
+    print(f'\ntwo hosts, lockstep, link cut once both plants passed step {cut_after}: master stalled at step '
+          f'{m[1]}, the bag holds the master state to step {s[1]}')
