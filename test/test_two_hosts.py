@@ -162,6 +162,7 @@ def test_a_side_takes_its_domain_and_discovery_range_from_the_user():
     (['--side', 'slave', '--domain-id', '5', '--all-in-one'], '--side runs one controller'),
     (['--side', 'slave', '--domain-id', '5', '--controller', 'modal,position_symmetric'], '--side runs one'),
     (['--side', 'slave', '--domain-id', '300'], 'a ROS domain id is 0-232'),
+    (['--domain-id', '5'], '--domain-id and --discovery are for a --side run'),
 ])
 def test_a_side_run_without_a_usable_domain_is_a_usage_error(args, message):
     env = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}

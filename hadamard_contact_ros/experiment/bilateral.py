@@ -128,6 +128,8 @@ def main(argv: list[str] | None = None) -> None:
                     help='with --side: wall seconds to wait for the other side')
     a = ap.parse_args(argv)
     a.side_run = None
+    if a.side is None and (a.domain_id is not None or a.discovery is not None):
+        ap.error('--domain-id and --discovery are for a --side run (a normal run leases a domain of its own)')
     if a.side is not None:
         if a.offline or a.all_in_one or len(a.controller) > 1:
             ap.error('--side runs one controller as separate node processes (no --offline, --all-in-one)')
