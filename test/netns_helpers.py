@@ -5,12 +5,6 @@ with a veth pair between them, addresses of a private /30 on the pair inside the
 in each and a multicast route over the pair (Fast DDS discovery with ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``
 multicasts to 239.255.0.1). :meth:`TwoHosts.delete` ends whatever still runs in the namespaces (processes
 the test started there, nothing else lives in them) and deletes them, the pair with them.
-
-Run as a script inside a namespace, this file is a step watcher: it joins the domain and prints ``step K``
-once each of ``--topics`` (``/clock``, JointState topics by their stamps) has passed ``--after`` steps (then
-waits to be stopped), so a test can act at a step of the run instead of at a wall time:
-
-    ip netns exec NS python test/netns_helpers.py watch-steps --topics /clock /slave/joint_states --after 500
 """
 
 from __future__ import annotations
@@ -18,13 +12,10 @@ from __future__ import annotations
 import json
 import os
 import secrets
-import select
 import signal
 import subprocess
-import sys
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 SUBNET = ('10.213.0.1/30', '10.213.0.2/30')
 """The pair's addresses; they exist only inside the test's own namespaces."""
@@ -122,75 +113,3 @@ def _end(procs: list[subprocess.Popen], pids, grace: float) -> None:
             p.communicate(timeout=5)
         except (subprocess.TimeoutExpired, ValueError):
             pass
-
-
-def wait_for_output(proc: subprocess.Popen, text: str, timeout: float, alive: list[subprocess.Popen]) -> str:
-    """Read ``proc``'s stdout (text mode) until a line holds ``text``; that line. Fails if ``proc`` or one
-    of ``alive`` ends first, or after ``timeout`` s (a generous guard, not the thing tested)."""
-    deadline = time.monotonic() + timeout
-    seen = []
-    while time.monotonic() < deadline:
-        ended = [p for p in (proc, *alive) if p.poll() is not None]
-        if ended:
-            out = ended[0].communicate()
-            raise AssertionError(f'{ended[0].args} ended ({ended[0].returncode}) while waiting for {text!r}: '
-                                 f'{out}; output so far: {seen}')
-        if select.select([proc.stdout], [], [], 0.1)[0]:
-            line = proc.stdout.readline()
-            seen.append(line.rstrip())
-            if text in line:
-                return line
-    raise AssertionError(f'no {text!r} from {proc.args} within {timeout:g} s; output so far: {seen}')
-
-
-def watch_steps(topics: list[str], after: int, ts: float, timeout: float) -> int:
-    """Print ``step K`` once every topic of ``topics`` (``/clock``, or JointState topics by their stamps) has
-    passed ``after`` steps, and wait for SIGINT (exit 0); exit 3 after ``timeout`` s without it."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rosgraph_msgs.msg import Clock
-    from sensor_msgs.msg import JointState
-
-    from hadamard_contact_ros.ros import qos
-
-    rclpy.init()
-    node = rclpy.create_node('step_watcher')
-    seen = dict.fromkeys(topics, -1)
-    ts_ns = int(round(ts * 1e9))
-
-    def on(topic: str, stamp) -> None:
-        seen[topic] = max(seen[topic], (stamp.sec * 1_000_000_000 + stamp.nanosec) // ts_ns)
-    for t in topics:
-        if t == '/clock':
-            node.create_subscription(Clock, t, lambda m, t=t: on(t, m.clock), qos.CLOCK)
-        else:
-            node.create_subscription(JointState, t, lambda m, t=t: on(t, m.header.stamp), qos.LOOP)
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
-    print('watching ' + ' '.join(topics), flush=True)
-    deadline = time.monotonic() + timeout
-    while min(seen.values()) < after and time.monotonic() < deadline:
-        ex.spin_once(timeout_sec=0.01)
-    ok = min(seen.values()) >= after
-    print(f'step {min(seen.values())}' if ok else f'gave up at {seen}', flush=True)
-    try:
-        while ok:
-            time.sleep(0.1)
-    except KeyboardInterrupt:
-        pass
-    node.destroy_node()
-    rclpy.try_shutdown()
-    return 0 if ok else 3
-
-
-if __name__ == '__main__':
-    import argparse
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    ap = argparse.ArgumentParser()
-    ap.add_argument('command', choices=('watch-steps',))
-    ap.add_argument('--topics', nargs='+', default=['/clock'])
-    ap.add_argument('--after', type=int, required=True)
-    ap.add_argument('--ts', type=float, default=0.001)
-    ap.add_argument('--timeout', type=float, default=120.0)
-    a = ap.parse_args()
-    sys.exit(watch_steps(a.topics, a.after, a.ts, a.timeout))

@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -20,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fault_helpers import fault_counters, read_text
+from fault_helpers import fault_counters, read_text, wait_for
 from graph_helpers import REPO
 from hadamard_contact_ros.bag.reader import open_bag
 from hadamard_contact_ros.bilateral import topics as T
@@ -28,8 +27,9 @@ from hadamard_contact_ros.bilateral.bag_io import run_from_bag
 from hadamard_contact_ros.bilateral.config import load_config
 from hadamard_contact_ros.bilateral.simulate import simulate
 from hadamard_contact_ros.experiment.domain import DomainLease
-from hadamard_contact_ros.experiment.sides import lost_link, missing_master_state, resolve, watchdog_trips
-from netns_helpers import NetnsRefused, TwoHosts, make_two_hosts, wait_for_output
+from hadamard_contact_ros.experiment.sides import (lost_link, missing_master_state, recorded_count, resolve,
+                                                   watchdog_trips)
+from netns_helpers import NetnsRefused, TwoHosts, make_two_hosts
 
 RUNNER = 'hadamard_contact_ros.experiment.bilateral'
 TS = 0.001
@@ -69,13 +69,15 @@ def start_side(h: TwoHosts, side: str, domain: int, out: Path, *args: str) -> su
     return h.spawn(ns, argv, cwd=REPO, env=side_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def start_watcher(h: TwoHosts, domain: int, after: int) -> subprocess.Popen:
-    """The step watcher on the slave host: prints ``step K`` once both plants passed step ``after`` (the
-    master's ``/clock`` of that step has crossed the link)."""
-    return h.spawn(h.slave_ns, [sys.executable, str(Path(__file__).with_name('netns_helpers.py')), 'watch-steps',
-                                '--topics', '/clock', T.SLAVE_STATE, '--after', str(after), '--timeout', '300'],
-                   env={**side_env(), 'ROS_DOMAIN_ID': str(domain), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'},
-                   cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+def wait_recorded(bag: Path, count: int, procs: dict[str, subprocess.Popen], timeout: float = 300.0) -> None:
+    """Until the slave side's bag holds ``count`` states of each plant (its ``metadata.yaml``, re-written at
+    every flush; a reliable reader takes them in order, so these are steps ``0..count-1``): both plants have
+    passed step ``count - 1`` and the bag has them. Fails if a side ends first."""
+    def recorded() -> bool:
+        for side, p in procs.items():
+            assert p.poll() is None, f'the {side} side ended ({p.returncode}) before the cut:\n{p.communicate()}'
+        return all(recorded_count(bag, t) >= count for t in (T.MASTER_STATE, T.SLAVE_STATE))
+    wait_for(recorded, timeout, f'{count} states of each plant in {bag}')
 
 
 def finish(procs: dict[str, subprocess.Popen], timeout: float = 600.0) -> dict[str, tuple[int, str]]:
@@ -218,17 +220,14 @@ def test_free_running_across_two_hosts_reports_its_faults(hosts, domain, tmp_pat
 @pytest.mark.graph
 def test_cutting_the_link_zeroes_the_master_and_fails_naming_the_link(hosts, domain, tmp_path):
     cut_after = 500
-    watcher = start_watcher(hosts, domain, cut_after)
     # 5 s: the cut lands mid-run even when one plant starts a second or two before the other.
     args = ('--timing', 'free_running', '--duration', '5')
     procs = {'slave': start_side(hosts, 'slave', domain, tmp_path, *args)}
     procs['master'] = start_side(hosts, 'master', domain, tmp_path, *args)
-    # The step watcher is on the slave host: both plants have run `cut_after` steps (the master's /clock of
-    # that step has crossed the link), so the loop has been closed over the link for that many steps at least.
-    wait_for_output(watcher, 'step ', 300, list(procs.values()))
+    # Both plants have run `cut_after` steps, so the loop has been closed over the link for that long at least.
+    wait_recorded(tmp_path / 'slave' / 'bag', cut_after + 1, procs)
     hosts.cut()
     assert not hosts.link_up(hosts.slave_ns, hosts.slave_if)
-    watcher.send_signal(signal.SIGINT)
     done = finish(procs)
     (m_rc, m_text), (s_rc, s_text) = done['master'], done['slave']
     assert m_rc == 1 and 'FAILED: no /master/effort_command from the slave side since step' in m_text, m_text
@@ -260,7 +259,7 @@ def test_cutting_the_link_zeroes_the_master_and_fails_naming_the_link(hosts, dom
     for side in ('master', 'slave'):
         run = json.loads((tmp_path / side / 'run.json').read_text())
         assert run['valid'] is False and 'link lost?' in run['reasons'][0]
-    print(f'\ntwo hosts, link cut once both plants passed step {cut_after}: master watchdog at '
+    print(f'\ntwo hosts, link cut once the bag held step {cut_after} of both plants: master watchdog at '
           f'step {trip.step} ({trip.age:.3f} s without a command, timeout {trip.timeout:g} s; last command at '
           f'step {trip.since(TS)}), slave watchdog at its step {held[0].step} ({held[0].age:.3f} s), bag: master '
           f'state to step {k_last}')
@@ -271,15 +270,13 @@ def test_cutting_the_link_in_lockstep_stalls_both_sides_naming_the_link(hosts, d
     """Lockstep: the plant waiting for the other host's input stalls (``stall_timeout``) and each side ends
     with exit 1 naming the link; the bag holds every step up to the cut."""
     cut_after = 300
-    watcher = start_watcher(hosts, domain, cut_after)
-    # Paced to the wall clock, so that the run is still going when the watcher reports.
+    # Paced to the wall clock, so that the run is still going when the bag holds the step.
     args = ('--duration', '3', '--real-time-factor', '1', '--set', 'master_plant.stall_timeout=5.0',
             '--set', 'slave_plant.stall_timeout=5.0')
     procs = {'slave': start_side(hosts, 'slave', domain, tmp_path, *args)}
     procs['master'] = start_side(hosts, 'master', domain, tmp_path, *args)
-    wait_for_output(watcher, 'step ', 300, list(procs.values()))
+    wait_recorded(tmp_path / 'slave' / 'bag', cut_after + 1, procs)
     hosts.cut()
-    watcher.send_signal(signal.SIGINT)
     done = finish(procs)
     (m_rc, m_text), (s_rc, s_text) = done['master'], done['slave']
     m = re.search(r'FAILED: no /master/effort_command from the slave side since step (\d+): link lost\? '
@@ -290,5 +287,5 @@ def test_cutting_the_link_in_lockstep_stalls_both_sides_naming_the_link(hosts, d
     assert s_rc == 1 and s, s_text
     master_steps = steps_in_bag(tmp_path / 'slave' / 'bag', T.MASTER_STATE)
     assert master_steps == list(range(int(s[1]) + 1)) and cut_after <= int(s[1]) < 3000
-    print(f'\ntwo hosts, lockstep, link cut once both plants passed step {cut_after}: master stalled at step '
-          f'{m[1]}, the bag holds the master state to step {s[1]}')
+    print(f'\ntwo hosts, lockstep, link cut once the bag held step {cut_after} of both plants: master stalled at '
+          f'step {m[1]}, the bag holds the master state to step {s[1]}')
