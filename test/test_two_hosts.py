@@ -69,15 +69,19 @@ def start_side(h: TwoHosts, side: str, domain: int, out: Path, *args: str) -> su
     return h.spawn(ns, argv, cwd=REPO, env=side_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def wait_recorded(bag: Path, count: int, procs: dict[str, subprocess.Popen], timeout: float = 300.0) -> None:
+def wait_loop_closed(out: Path, count: int, procs: dict[str, subprocess.Popen], timeout: float = 300.0) -> None:
     """Until the slave side's bag holds ``count`` states of each plant (its ``metadata.yaml``, re-written at
-    every flush; a reliable reader takes them in order, so these are steps ``0..count-1``): both plants have
-    passed step ``count - 1`` and the bag has them. Fails if a side ends first."""
-    def recorded() -> bool:
+    every flush; a reliable reader takes them in order, so these are steps ``0..count-1``) and the master
+    plant gets commands (no watchdog trip open in its log): both plants have passed step ``count - 1``, the
+    bag has them, and the loop is closed over the link. Fails if a side ends first."""
+    bag, master_log = out / 'slave' / 'bag', out / 'master' / 'logs' / 'master_plant.log'
+
+    def closed() -> bool:
         for side, p in procs.items():
             assert p.poll() is None, f'the {side} side ended ({p.returncode}) before the cut:\n{p.communicate()}'
-        return all(recorded_count(bag, t) >= count for t in (T.MASTER_STATE, T.SLAVE_STATE))
-    wait_for(recorded, timeout, f'{count} states of each plant in {bag}')
+        return (all(recorded_count(bag, t) >= count for t in (T.MASTER_STATE, T.SLAVE_STATE))
+                and all(t.resumed is not None for t in watchdog_trips(read_text(master_log))))
+    wait_for(closed, timeout, f'{count} states of each plant in {bag}, commands reaching the master')
 
 
 def finish(procs: dict[str, subprocess.Popen], timeout: float = 600.0) -> dict[str, tuple[int, str]]:
@@ -224,8 +228,7 @@ def test_cutting_the_link_zeroes_the_master_and_fails_naming_the_link(hosts, dom
     args = ('--timing', 'free_running', '--duration', '5')
     procs = {'slave': start_side(hosts, 'slave', domain, tmp_path, *args)}
     procs['master'] = start_side(hosts, 'master', domain, tmp_path, *args)
-    # Both plants have run `cut_after` steps, so the loop has been closed over the link for that long at least.
-    wait_recorded(tmp_path / 'slave' / 'bag', cut_after + 1, procs)
+    wait_loop_closed(tmp_path, cut_after + 1, procs)
     hosts.cut()
     assert not hosts.link_up(hosts.slave_ns, hosts.slave_if)
     done = finish(procs)
@@ -275,7 +278,7 @@ def test_cutting_the_link_in_lockstep_stalls_both_sides_naming_the_link(hosts, d
             '--set', 'slave_plant.stall_timeout=5.0')
     procs = {'slave': start_side(hosts, 'slave', domain, tmp_path, *args)}
     procs['master'] = start_side(hosts, 'master', domain, tmp_path, *args)
-    wait_recorded(tmp_path / 'slave' / 'bag', cut_after + 1, procs)
+    wait_loop_closed(tmp_path, cut_after + 1, procs)
     hosts.cut()
     done = finish(procs)
     (m_rc, m_text), (s_rc, s_text) = done['master'], done['slave']

@@ -15,8 +15,9 @@ lease one from :class:`~.domain.DomainLease`, whose locks are per host) with the
 the environment and waits (``peer_timeout``) until the recorder sees the master side's publishers; then it
 starts ``slave_plant``, and once that waits at its start gate, the controller. Both plants wait at their
 gates for the controller's commands, so its appearance starts both (in lockstep step 0 needs both anyway;
-free-running, their first periods begin within the discovery of one participant of each other). The master
-side starts ``operator`` and ``master_plant``, which waits up to ``peer_timeout`` for the slave side.
+free-running, they start as far apart as the two hosts' discovery of the controller: docs/two_hosts.md).
+The master side starts ``operator`` and ``master_plant``, which waits up to ``peer_timeout`` for the slave
+side.
 
 The end: each side ends when its plant has run its steps. A free-running master plant whose command
 watchdog tripped and never saw a command again, or a slave side whose bag holds the master's state only up
@@ -267,10 +268,11 @@ def recorded_count(bag: Path, topic: str) -> int:
     return 0
 
 
-def _wait_recorded(bag: Path, topic: str, count: int, sup: Supervisor, quiet: float = 5.0) -> None:
+def _wait_recorded(bag: Path, topic: str, count: int, sup: Supervisor, quiet: float = 10.0) -> None:
     """After the slave plant's end: until the recorder holds ``count`` messages of the master's state (the
     master plant, started a little later, ends a little later), or nothing more arrived for ``quiet`` s (the
-    link is gone: the verdict on the bag says so) or the recorder exited."""
+    link is gone: the verdict on the bag says so) or the recorder exited. ``quiet`` is well beyond a reliable
+    repair (a lost sample holds the later ones back until the writer's next heartbeat, 3 s by default)."""
     seen, since = -1, time.monotonic()
     while sup.procs[runner.RECORDER].poll() is None:
         n = recorded_count(bag, topic)
