@@ -60,12 +60,8 @@ def run_processes(graph: Graph, out: Path, timeout: float) -> dict[str, Any]:
     finishing = tuple(s.name for s in graph.finishing)
     with DomainLease() as lease:
         sup = Supervisor(out / 'logs', lease.env(), keep_fds=[lease.fd])
-        _stopping.supervisor = sup
+        begin(sup)
         write_atomic(out / 'logs' / 'domain_id', f'{lease.domain_id}\n')
-        cleaned = shm.clean()
-        if cleaned:
-            print(f'runner: removed {len(cleaned)} stale Fast DDS shared-memory files (no live holder): '
-                  f'{", ".join(cleaned[:6])}{" ..." if len(cleaned) > 6 else ""}', file=sys.stderr, flush=True)
         t_start = time.monotonic()
         try:
             sup.start(RECORDER, graph.recorder.argv())
@@ -78,26 +74,58 @@ def run_processes(graph: Graph, out: Path, timeout: float) -> dict[str, Any]:
             t_loop = time.monotonic()
             watch(sup, finishing, timeout)
             t_done = time.monotonic()
-            codes, rec = _stop_surely(sup, lambda: (
-                sup.stop([n for n in sup.procs if n not in finishing and n != RECORDER]),
-                sup.stop([RECORDER], grace=20.0)))
+            codes, rec = _stop_surely(sup, lambda: stop_graph(sup, finishing))
         except BaseException:
             _stop_surely(sup, lambda: (sup.stop([n for n in sup.procs if n != RECORDER]),
                                        sup.stop([RECORDER], grace=10.0)))
             raise
         finally:
-            _stopping.supervisor = None
-            sup.close()
-        if rec[RECORDER] != 0:
-            raise ExperimentError(f'{RECORDER} exited with code {rec[RECORDER]} while closing the bag; log '
-                                  f'{sup.procs[RECORDER].log}:\n{sup.procs[RECORDER].log_tail()}')
-        bad = {n: c for n, c in codes.items() if c not in (0, -signal.SIGINT)}
-        if bad:
-            raise ExperimentError('nodes did not stop cleanly on SIGINT: ' +
-                                  ', '.join(f'{n} (exit {c}, log {sup.procs[n].log})' for n, c in bad.items()))
+            end(sup)
+        check_stopped(sup, codes, rec)
         return {'domain_id': lease.domain_id, 'loop_wall_time_s': t_done - t_loop,
                 'total_wall_time_s': t_done - t_start, 'commands': {n: p.argv for n, p in sup.procs.items()},
                 'loop_timing': loop_timing([sup.procs[n].log for n in finishing])}
+
+
+def begin(sup: Supervisor) -> None:
+    """Before a run's first node: a second signal now hurries ``sup``'s stop, and stale Fast DDS
+    shared-memory files (no live holder) are removed, so no new participant hangs on a dead one's lock."""
+    _stopping.supervisor = sup
+    cleaned = shm.clean()
+    if cleaned:
+        print(f'runner: removed {len(cleaned)} stale Fast DDS shared-memory files (no live holder): '
+              f'{", ".join(cleaned[:6])}{" ..." if len(cleaned) > 6 else ""}', file=sys.stderr, flush=True)
+
+
+def end(sup: Supervisor) -> None:
+    """After a run's last node stopped (whatever stopped it)."""
+    _stopping.supervisor = None
+    sup.close()
+
+
+def stop_graph(sup: Supervisor, finishing: Sequence[str]) -> tuple[dict[str, int], dict[str, int]]:
+    """After the finishing nodes' end: SIGINT the answering nodes, then the recorder (if any), so it drains
+    and closes the bag; their exit codes and the recorder's."""
+    codes = sup.stop([n for n in sup.procs if n not in finishing and n != RECORDER])
+    rec = sup.stop([RECORDER], grace=20.0) if RECORDER in sup.procs else {}
+    return codes, rec
+
+
+def check_stopped(sup: Supervisor, codes: dict[str, int], rec: dict[str, int]) -> None:
+    """Raise naming a node that did not stop cleanly (the recorder: did not close its bag)."""
+    if rec.get(RECORDER, 0) != 0:
+        raise ExperimentError(f'{RECORDER} exited with code {rec[RECORDER]} while closing the bag; log '
+                              f'{sup.procs[RECORDER].log}:\n{sup.procs[RECORDER].log_tail()}')
+    bad = {n: c for n, c in codes.items() if c not in (0, -signal.SIGINT)}
+    if bad:
+        raise ExperimentError('nodes did not stop cleanly on SIGINT: ' +
+                              ', '.join(f'{n} (exit {c}, log {sup.procs[n].log})' for n, c in bad.items()))
+
+
+def stop_cleanly(sup: Supervisor, finishing: Sequence[str]) -> None:
+    """:func:`stop_graph`, surely (a second signal hurries it), then :func:`check_stopped`."""
+    codes, rec = _stop_surely(sup, lambda: stop_graph(sup, finishing))
+    check_stopped(sup, codes, rec)
 
 
 def rates(ran: dict[str, Any], steps: int, ts: float) -> dict[str, Any]:
