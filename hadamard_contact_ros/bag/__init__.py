@@ -20,7 +20,8 @@ from typing import TYPE_CHECKING, Any
 
 from hadamard_contact_ros.bag.enums import Compression, CompressionMode, Storage
 from hadamard_contact_ros.bag.errors import (BagCorruptError, BagError, BagExistsError, BagNotFoundError,
-                                             BagWriteError, NotABagError, UnknownStorageError, UnknownTypeError)
+                                             BagWriteError, MessageDecodeError, NotABagError, UnknownStorageError,
+                                             UnknownTypeError)
 
 if TYPE_CHECKING:
     from hadamard_contact_ros.bag.metadata import make_qos
@@ -46,6 +47,7 @@ def __getattr__(name: str) -> Any:
 
 
 __all__ = ['BagCorruptError', 'BagError', 'BagExistsError', 'BagInfo', 'BagNotFoundError', 'BagReader',
-           'BagWriteError', 'BagWriter', 'Compression', 'CompressionMode', 'Connection', 'NotABagError',
+           'BagWriteError', 'BagWriter', 'Compression', 'CompressionMode', 'Connection', 'MessageDecodeError',
+           'NotABagError',
            'Storage', 'TopicInfo', 'UnknownStorageError', 'UnknownTypeError', 'bag_info', 'deserialize',
            'make_qos', 'message_definition', 'open_bag', 'read_messages', 'serialize', 'type_hash']

@@ -22,6 +22,11 @@ class BagCorruptError(BagError):
     """The bag is truncated or its files are damaged."""
 
 
+class MessageDecodeError(BagError):
+    """One message inside a sound file does not decode as its type (garbage bytes a publisher sent, or a
+    type mismatch); the file itself reads, and the messages around it are good."""
+
+
 class UnknownStorageError(BagError):
     """The bag uses a storage plugin or compression this package cannot read or write."""
 

@@ -11,7 +11,13 @@ API::
 
 ``path`` is a bag directory (with metadata.yaml) or a single ``.mcap`` / ``.db3`` file. Every failure is
 a :class:`~.errors.BagError` whose message names the path and the problem: missing path, not a bag,
-unknown storage or compression, truncated or damaged file. Messages come in timestamp order.
+unknown storage or compression, truncated or damaged file (:class:`~.errors.BagCorruptError`). Messages
+come in timestamp order.
+
+A message that does not decode inside a sound file (garbage bytes someone published on a recorded topic)
+is not a damaged file: :meth:`BagReader.deserialize` raises :class:`~.errors.MessageDecodeError` for it,
+and :meth:`BagReader.decoded` and :func:`read_messages` skip it and count it per topic
+(``BagReader.undecodable``, or the ``undecodable`` dict given to :func:`read_messages`), keeping the rest.
 Types missing from the Jazzy typestore are registered from the definitions stored in the bag.
 """
 
@@ -28,8 +34,8 @@ from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys import get_types_from_msg
 
-from hadamard_contact_ros.bag.errors import (BagCorruptError, BagError, BagNotFoundError, NotABagError,
-                                             UnknownStorageError)
+from hadamard_contact_ros.bag.errors import (BagCorruptError, BagError, BagNotFoundError, MessageDecodeError,
+                                             NotABagError, UnknownStorageError)
 from hadamard_contact_ros.bag.typestore import typestore
 
 STORAGES = ('mcap', 'sqlite3')
@@ -127,6 +133,8 @@ class BagReader:
                                   f'python -m hadamard_contact_ros.bag.reindex {self.path} rebuilds its '
                                   f'readable part') from None
         self.info = self._make_info(meta)
+        self.undecodable: dict[str, int] = {}
+        """Messages :meth:`decoded` skipped because they do not decode, per topic."""
 
     def _make_info(self, meta: dict[str, Any]) -> BagInfo:
         r = self._reader
@@ -174,8 +182,19 @@ class BagReader:
         try:
             return store.deserialize_cdr(m.data, m.msgtype)
         except Exception as e:  # noqa: BLE001
-            raise BagCorruptError(f'{self.path}: a {m.msgtype} message on {m.topic} at {m.timestamp_ns} ns does '
-                                  f'not decode ({_reason(e)})') from None
+            raise MessageDecodeError(f'{self.path}: a {m.msgtype} message on {m.topic} at {m.timestamp_ns} ns '
+                                     f'does not decode ({_reason(e)})') from None
+
+    def decoded(self, topics: Iterable[str] | None = None) -> Iterator[tuple[RawMessage, Any]]:
+        """``(raw, deserialized)`` in time order; messages that do not decode are skipped and counted in
+        :attr:`undecodable` (a damaged file still raises :class:`~.errors.BagCorruptError`)."""
+        for m in self.messages(topics):
+            try:
+                msg = self.deserialize(m)
+            except MessageDecodeError:
+                self.undecodable[m.topic] = self.undecodable.get(m.topic, 0) + 1
+                continue
+            yield m, msg
 
     def close(self) -> None:
         if self._reader.is_open:
@@ -214,9 +233,16 @@ def bag_info(path: str | Path) -> BagInfo:
         return bag.info
 
 
-def read_messages(path: str | Path, topics: Iterable[str] | None = None
+def read_messages(path: str | Path, topics: Iterable[str] | None = None, undecodable: dict[str, int] | None = None
                   ) -> Iterator[tuple[str, str, int, Any]]:
-    """``(topic, msgtype, timestamp_ns, msg)`` in time order, ``msg`` deserialized with the typestore."""
+    """``(topic, msgtype, timestamp_ns, msg)`` in time order, ``msg`` deserialized with the typestore.
+
+    Messages that do not decode are skipped and counted per topic into ``undecodable`` (if given)."""
     with BagReader(path) as bag:
-        for m in bag.messages(topics):
-            yield m.topic, m.msgtype, m.timestamp_ns, bag.deserialize(m)
+        try:
+            for m, msg in bag.decoded(topics):
+                yield m.topic, m.msgtype, m.timestamp_ns, msg
+        finally:
+            if undecodable is not None:
+                for topic, n in bag.undecodable.items():
+                    undecodable[topic] = undecodable.get(topic, 0) + n

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from hadamard_contact_ros.bag.coverage import coverage
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.bag.metadata import make_qos
 from hadamard_contact_ros.bag.reader import open_bag
@@ -121,7 +122,7 @@ def _values(msg: Any, fields: list[tuple[str, int, str]]) -> list[float]:
 
 
 def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: bool = False,
-                 conflicts: str = 'raise', report: dict | None = None) -> BilateralRun:
+                 conflicts: str = 'raise', report: dict | None = None, steps: int | None = None) -> BilateralRun:
     """The run recorded in a bilateral bag (raises :class:`BagError` saying what is missing).
 
     ``accept(topic, msg) -> bool``, if given, selects the messages to use (e.g. to leave out what a test's
@@ -135,18 +136,22 @@ def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: b
 
     ``ts`` defaults to the spacing of the master's state stamps. A run that ended early (a node died) gives
     shorter arrays: states up to the last step recorded on both plants, the rest up to one step less.
+
+    Whether that is the whole run goes to ``report['coverage']`` (:meth:`~..bag.coverage.Coverage.as_dict`:
+    ``complete``, the steps covered, the steps missing per topic) for a run of ``steps`` steps (default: up
+    to the last state recorded), lockstep or (``hold``) free-running. Messages that do not decode (garbage
+    bytes on a topic) are skipped and counted per topic in ``report['undecodable']``.
     """
     per_topic: dict[str, dict[int, list[float]]] = {t: {} for t in _FIELDS}
     counts = report if report is not None else {}
-    counts.update(malformed=0, conflicts=0)
+    counts.update(malformed=0, conflicts=0, undecodable={})
     with open_bag(path) as bag:
         present = {c.topic for c in bag.connections}
         missing = [t for t in (T.MASTER_STATE, T.SLAVE_STATE) if t not in present]
         if missing:
             raise BagError(f'{path}: not a bilateral bag, no {", ".join(missing)}; record the bilateral graph '
                            f'(experiments/bilateral.sh) or pass another bag')
-        for m in bag.messages(list(_FIELDS)):
-            msg = bag.deserialize(m)
+        for m, msg in bag.decoded(list(_FIELDS)):
             if accept is not None and not accept(m.topic, msg):
                 continue
             if not _well_formed(m.topic, msg):
@@ -160,6 +165,7 @@ def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: b
             elif seen != vals:
                 raise BagError(f'{path}: {m.topic} has two different messages stamped {ns} ns '
                                f'({seen} vs {vals}): two runs in one bag?')
+        counts['undecodable'] = dict(bag.undecodable)
     stamps = sorted(per_topic[T.MASTER_STATE])
     if ts is None:
         if len(stamps) < 2:
@@ -188,6 +194,9 @@ def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: b
         raise BagError(f'{path}: the plants\' states do not start at t = 0 with period {ts} s')
     answered = [contiguous(t) for t in (T.MASTER_FORCE, T.SLAVE_FORCE, T.MASTER_COMMAND, T.SLAVE_COMMAND)]
     n = n_states - 1 if hold else min([n_states - 1] + answered)
+    on_grid = {t: {ns // ts_ns for ns in per_topic[t] if ns % ts_ns == 0} for t in _FIELDS if t in present}
+    plants = [T.MASTER_STATE, T.SLAVE_STATE]
+    counts['coverage'] = coverage(on_grid, plants, [t for t in on_grid if t not in plants], n, steps, hold).as_dict()
     if n < 1 or (hold and not all(per_topic[t] for t in (T.MASTER_COMMAND, T.SLAVE_COMMAND))):
         raise BagError(f'{path}: no step was answered (no forces or commands recorded)')
     cols: dict[str, np.ndarray] = {}

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -133,22 +132,20 @@ def _run(a: argparse.Namespace) -> int | None:
         return run_bilateral(a.config, a.controller, sets, out, a.storage, True)
     from hadamard_contact_ros.bilateral.bag_io import run_from_bag
     from hadamard_contact_ros.bilateral.report import report_comparison, report_run
+    from hadamard_contact_ros.experiment import verdict
     runs, metrics = {}, {}
     for name in a.controller:
         where = out if len(a.controller) == 1 else out / name
         print(f'bilateral: running {name} graph -> {where}', flush=True)
         summary = run_graph(a.config, name, sets, where, a.storage, a.all_in_one, a.executor, a.timeout)
         (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
-        seen: dict[str, int] = {}
-        run = run_from_bag(where / 'bag', hold=a.timing == 'free_running', conflicts='first', report=seen)
-        if seen['malformed'] or seen['conflicts']:
-            print(f'bilateral: warning: the bag holds {seen["malformed"]} malformed messages (left out) and '
-                  f'{seen["conflicts"]} that contradict an earlier one for the same step (the first kept): '
-                  f'something else published on the graph\'s topics', file=sys.stderr, flush=True)
+        run, seen = verdict.read_run('bilateral', where, lambda rep: run_from_bag(
+            where / 'bag', hold=a.timing == 'free_running', conflicts='first', report=rep, steps=summary['steps']))
         cfg = load_config(a.config, parse_overrides(sets))
         m = report_run(run, where, name, cfg.wall.position if cfg.wall.enabled else None,
                        {'source': 'graph', 'steps_per_second': summary['steps_per_second'],
-                        'real_time_factor': summary['real_time_factor']})
+                        'real_time_factor': summary['real_time_factor'], **verdict.metrics_fields(seen)})
+        verdict.check(where, seen)
         runs[name], metrics[name] = run, m
         print(f'bilateral: {name}: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} steps/s '
               f'(real-time factor {summary["real_time_factor"]:.2f}); bag {where / "bag"}', flush=True)

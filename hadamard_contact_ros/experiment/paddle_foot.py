@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -165,6 +164,7 @@ def _run(a: argparse.Namespace) -> int:
                                not a.no_figures)
     from hadamard_contact_ros.foot.analysis import label_of, report_comparison, report_result
     from hadamard_contact_ros.foot.bag_io import result_from_bag
+    from hadamard_contact_ros.experiment import verdict
     results, metrics = {}, {}
     for icem in modes:
         sets = run_sets(a, icem)
@@ -173,15 +173,13 @@ def _run(a: argparse.Namespace) -> int:
         print(f'paddle_foot: running the {name} graph -> {where}', flush=True)
         summary = run_graph(a.config, sets, where, a.storage, a.all_in_one, a.executor, a.timeout)
         (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
-        seen: dict[str, int] = {}
-        r = result_from_bag(where / 'bag', conflicts='first', report=seen)
-        if seen['malformed'] or seen['conflicts']:
-            print(f'paddle_foot: warning: the bag holds {seen["malformed"]} malformed messages (left out) and '
-                  f'{seen["conflicts"]} that contradict an earlier one for the same step (the first kept): '
-                  f'something else published on the graph\'s topics', file=sys.stderr, flush=True)
+        free = effective_sections(a.config, sets)[PLANT].get('timing') == 'free_running'
+        r, seen = verdict.read_run('paddle_foot', where, lambda rep: result_from_bag(
+            where / 'bag', conflicts='first', report=rep, steps=summary['steps'], free_running=free))
         m = report_result(r, where, label_of(r), {'source': 'graph', 'steps_per_second': summary['steps_per_second'],
-                                                  'real_time_factor': summary['real_time_factor'], 'bag': seen},
-                          figures=not a.no_figures)
+                                                  'real_time_factor': summary['real_time_factor'],
+                                                  **verdict.metrics_fields(seen)}, figures=not a.no_figures)
+        verdict.check(where, seen)
         results[name], metrics[name] = r, m
         print(f'paddle_foot: {name}: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} steps/s '
               f'(real-time factor {summary["real_time_factor"]:.2f}); bag {where / "bag"}', flush=True)

@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from hadamard_contact_ros.bag.errors import BagError
+from hadamard_contact_ros.bag.coverage import coverage
+from hadamard_contact_ros.bag.errors import BagError, MessageDecodeError
 from hadamard_contact_ros.bag.metadata import make_qos
 from hadamard_contact_ros.bag.reader import open_bag
 from hadamard_contact_ros.bag.typestore import serialize
@@ -104,11 +105,12 @@ _READ = {topic: T.ARRAYS[topic] for topic in T.STAMPED}
 
 
 def _values(topic: str, data: bytes) -> tuple[int, tuple[float, ...]]:
-    """Stamp (ns) and the flat values of one recorded message; raises :class:`Rejected` like the nodes."""
+    """Stamp (ns) and the flat values of one recorded message; raises :class:`MessageDecodeError` for bytes
+    that are no JointState, :class:`Rejected` for one the nodes refuse."""
     try:
         msg = cdr.decode_joint_state(data)
     except ValueError as e:
-        raise Rejected(str(e)) from None
+        raise MessageDecodeError(f'a {topic} message does not decode ({e})') from None
     pos, vel, eff = read_joint_state(msg, T.NAMES[topic], _READ[topic])
     vals = tuple(pos) if 'p' in _READ[topic] else ()
     vals += tuple(vel) if 'v' in _READ[topic] else ()
@@ -139,7 +141,8 @@ def config_from_bag(path: str | Path, parameters: dict[str, dict[str, Any]]) -> 
 
 
 def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | None = None,
-                    config: FootSimConfig | None = None) -> FootResult:
+                    config: FootSimConfig | None = None, steps: int | None = None,
+                    free_running: bool | None = None) -> FootResult:
     """The run recorded in a paddle-foot bag (raises :class:`BagError` saying what is missing).
 
     Messages the nodes themselves would refuse (wrong names or lengths, non-finite or implausible values)
@@ -150,9 +153,16 @@ def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | N
     ``0..K-1``, so the last row of ``command`` (never sent) is NaN. A free-running run (answers that do
     not start at step 0, or with steps left out, e.g. while the controller was stopped) keeps every state;
     steps without an answer have NaN commands and the controller's codes of the step before.
+    ``free_running`` says which the run was (None: judged from the answers as above).
+
+    Whether that is the whole run goes to ``report['coverage']`` (:meth:`~..bag.coverage.Coverage.as_dict`:
+    ``complete``, the steps covered, the steps missing per topic) for a run of ``steps`` steps (default: up
+    to the last state recorded). Messages that do not decode (garbage bytes on a topic) are skipped and
+    counted per topic in ``report['undecodable']``.
     """
     counts = report if report is not None else {}
-    counts.update(malformed=0, conflicts=0, parameter_changes=0)
+    counts.update(malformed=0, conflicts=0, parameter_changes=0, undecodable={})
+    undecodable: dict[str, int] = counts['undecodable']
     per_topic: dict[str, dict[int, tuple[float, ...]]] = {t: {} for t in T.STAMPED}
     parameters: dict[str, dict[str, Any]] = {}
     with open_bag(path) as bag:
@@ -163,7 +173,12 @@ def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | N
         for m in bag.messages([*T.STAMPED, T.PARAMETERS]):
             if m.topic == T.PARAMETERS:
                 try:
-                    doc = json.loads(bag.deserialize(m).data)
+                    text = bag.deserialize(m).data
+                except MessageDecodeError:
+                    undecodable[m.topic] = undecodable.get(m.topic, 0) + 1
+                    continue
+                try:
+                    doc = json.loads(text)
                     node, values, from_step = doc['node'], doc['parameters'], doc.get('from_step', 0)
                 except (ValueError, KeyError, TypeError, AttributeError):
                     counts['malformed'] += 1
@@ -175,6 +190,9 @@ def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | N
                 continue
             try:
                 ns, vals = _values(m.topic, bytes(m.data))
+            except MessageDecodeError:
+                undecodable[m.topic] = undecodable.get(m.topic, 0) + 1
+                continue
             except Rejected:
                 counts['malformed'] += 1
                 continue
@@ -202,8 +220,11 @@ def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | N
     # Lockstep, the answers are those of steps 0..m-1. Free-running, the controller answers the states it
     # gets from its first one on (not necessarily step 0) and none while it is stopped: then every state
     # counts, and a step without an answer has NaN commands, the controller's codes held from before.
-    free = any(ns > n_answers * ts_ns for t in answers for ns in per_topic[t])
+    free = any(ns > n_answers * ts_ns for t in answers for ns in per_topic[t]) if free_running is None \
+        else free_running
     n = n_states - 1 if free else min(n_states - 1, n_answers)
+    on_grid = {t: {ns // ts_ns for ns in per_topic[t] if ns % ts_ns == 0} for t in (*T.PLANT_TOPICS, *answers)}
+    counts['coverage'] = coverage(on_grid, T.PLANT_TOPICS, answers, n, steps, free).as_dict()
     if n < 1 or not any(per_topic[T.COMMAND]):
         raise BagError(f'{path}: no step was answered (no commands recorded)')
 

@@ -1,0 +1,88 @@
+"""The runners' verdict on the bag of a run: read it, say what it lacks, fail a run that is not whole.
+
+After the graph has finished, the runner reads ``DIR/bag`` back (by header stamp) through :func:`read_run`
+and writes its metrics with :func:`metrics_fields` merged in: ``complete`` (every loop message of every
+step is in the bag, :mod:`hadamard_contact_ros.bag.coverage`), the steps expected and covered, the steps
+missing per topic, the messages that do not decode per topic (``undecodable``), those left out as
+malformed or contradicting (``bag``), and the recorder's own loss count from ``DIR/logs/bag_recorder.log``. Then :func:`check` fails an incomplete run:
+``FAILED:`` naming each topic with its missing steps and the recorder's loss count (exit 1); the metrics,
+computed on the steps covered and marked ``complete: false``, stay for inspection.
+
+Left-out messages that do not cost a step (garbage from a foreign publisher, a second message for a step
+already recorded) are warnings on stderr, one line per kind, naming topics and counts.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+from hadamard_contact_ros.bag.coverage import describe, recorder_loss
+from hadamard_contact_ros.bag.errors import BagError
+from hadamard_contact_ros.experiment.errors import ExperimentError
+
+R = TypeVar('R')
+
+
+def _loss_note(lost: int | None, log: Path) -> str:
+    if lost is None:
+        return f'; the recorder did not report closing the bag (see {log})'
+    return f'; the recorder reports {lost} message(s) lost ({log})'
+
+
+def read_run(prog: str, where: Path, read: Callable[[dict[str, Any]], R]) -> tuple[R, dict[str, Any]]:
+    """``read(report)`` (``run_from_bag``/``result_from_bag`` of ``where/bag``) and its report, with the
+    recorder's loss count added; a bag that cannot be analysed at all is one ``FAILED`` line."""
+    report: dict[str, Any] = {}
+    log = where / 'logs' / 'bag_recorder.log'
+    try:
+        result = read(report)
+    except BagError as e:
+        raise ExperimentError(f'{e}{_loss_note(recorder_loss(log), log)}') from None
+    report['recorder_lost'] = recorder_loss(log)
+    for line in warnings(report):
+        print(f'{prog}: warning: {line}', file=sys.stderr, flush=True)
+    return result, report
+
+
+def _per_topic(counts: dict[str, int]) -> str:
+    return ', '.join(f'{n} on {t}' for t, n in sorted(counts.items()))
+
+
+def warnings(report: dict[str, Any]) -> list[str]:
+    """One line per kind of message left out that costs no step."""
+    out = []
+    if report.get('undecodable'):
+        out.append(f'{sum(report["undecodable"].values())} message(s) in the bag do not decode '
+                   f'({_per_topic(report["undecodable"])}): left out; something else published on the '
+                   f'graph\'s topics')
+    if report.get('malformed') or report.get('conflicts'):
+        out.append(f'the bag holds {report.get("malformed", 0)} malformed messages (left out) and '
+                   f'{report.get("conflicts", 0)} that contradict an earlier one for the same step (the first '
+                   f'kept): something else published on the graph\'s topics')
+    if report.get('recorder_lost') and report['coverage']['complete']:
+        out.append(f'the recorder reports {report["recorder_lost"]} message(s) lost, none of them a loop '
+                   f'message the analysis needs')
+    return out
+
+
+def metrics_fields(report: dict[str, Any]) -> dict[str, Any]:
+    """What ``metrics.json`` says about the bag it was computed from."""
+    left_out = ('malformed', 'conflicts', 'parameter_changes')
+    return {**report['coverage'], 'recorder_lost': report.get('recorder_lost'),
+            'undecodable': dict(report.get('undecodable', {})),
+            'bag': {k: report[k] for k in left_out if k in report}}
+
+
+def check(where: Path, report: dict[str, Any]) -> None:
+    """Raise :class:`ExperimentError` (``FAILED``, exit 1) if the bag misses loop messages of the run."""
+    cov = report['coverage']
+    if cov['complete']:
+        return
+    log = where / 'logs' / 'bag_recorder.log'
+    raise ExperimentError(
+        f'the bag {where / "bag"} misses loop messages of the {cov["timing"]} run of {cov["steps_expected"]} '
+        f'steps: {describe(cov)}{_loss_note(report.get("recorder_lost"), log)}; {where / "metrics.json"} '
+        f'holds the first {cov["steps_covered"]} steps only, marked complete: false')
