@@ -15,5 +15,9 @@ def write_atomic(path: Path, text: str) -> None:
     ``domain_id`` of ``12`` could be read as ``1``. Raises :class:`OSError` (callers say what to fix).
     """
     tmp = path.with_name(f'.{path.name}.{os.getpid()}.tmp')
-    tmp.write_text(text, encoding='utf8')
+    try:
+        tmp.write_text(text, encoding='utf8')
+    except OSError:
+        tmp.unlink(missing_ok=True)  # a full disk leaves no half-written temporary file behind
+        raise
     os.replace(tmp, path)

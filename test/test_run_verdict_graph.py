@@ -88,3 +88,31 @@ def test_garbage_on_loop_topics_is_counted_and_the_run_completes(tmp_path):
     warn = [line for line in stderr.splitlines() if 'do not decode' in line]
     assert len(warn) == 1 and all(f'{n} on {t}' in warn[0] for t, n in in_bag.items()), stderr
     print(f'\ngarbage: {warn[0]}')
+
+
+def test_disk_full_names_the_recorder_and_the_bag_opens(tmp_path):
+    """The run's folder on a 1 MiB tmpfs: the recorder's flush finds no room; the run fails in one line
+    naming the recorder and ``No space left on device``, and the bag opens as it is (no reindex)."""
+    import subprocess
+
+    from hadamard_contact_ros.bag import read_messages
+    mnt = tmp_path / 'disk'
+    mnt.mkdir()
+    r = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=1m', 'tmpfs', str(mnt)], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f'cannot mount a tmpfs here: {r.stderr.strip() or r.returncode}')
+    try:
+        p = start_experiment(RUNNER, '--duration', '5.0', '--out', str(mnt / 'run'))
+        try:
+            stdout, stderr = p.communicate(timeout=300)
+        finally:
+            stop_runner(p)
+        assert p.returncode == 1, stdout + stderr
+        failed = [line for line in stderr.splitlines() if 'FAILED:' in line]
+        assert len(failed) == 1 and 'node bag_recorder failed' in failed[0], stderr
+        assert 'No space left on device' in failed[0], failed[0]
+        n = sum(1 for _ in read_messages(mnt / 'run' / 'bag'))
+        assert n > 1000
+        print(f'\ndisk full: {failed[0]}\n  the bag opens: {n} messages')
+    finally:
+        subprocess.run(['umount', '-l', str(mnt)], check=False)

@@ -13,7 +13,10 @@ Crash safety: the file is written in place up to the end of the last flushed chu
 metadata record, DataEnd, summary, footer) is rewritten behind it at each flush. After a flush the file
 on disk is a complete, valid MCAP; a process killed later loses only what came after that flush. (A kill
 inside the flush's single ``pwrite`` can leave a damaged tail; scanning readers, such as rosbag2 with
-``AllowFallbackScan``, still read every complete chunk before it.)
+``AllowFallbackScan``, still read every complete chunk before it.) A flush that fails (``ENOSPC``: the
+disk is full) puts the previous tail back where it was (in place, over blocks the file already had, so it
+needs no free space) and truncates the file behind it: the file is again the complete one of the last
+flush that succeeded, and the unwritten records stay pending for a later flush.
 
 Channel metadata carries ``offered_qos_profiles`` (the v9 YAML string) and ``topic_type_hash``; the
 ``rosbag2`` metadata record carries ``serialized_metadata`` (this file's metadata.yaml content) and
@@ -71,6 +74,7 @@ class McapFile:
         head = MAGIC + _record(OP_HEADER, _str('ros2') + _str(library))
         os.write(self._fd, head)
         self._data_pos = len(head)          # where the rewritable tail starts
+        self._disk_tail = b''                  # the tail on disk at _data_pos (put back if a flush fails)
         self._pending = bytearray()         # data records not yet on disk (behind _data_pos)
         self._schemas: list[bytes] = []     # schema record bodies (for the summary)
         self._channels: list[bytes] = []
@@ -196,12 +200,31 @@ class McapFile:
         self._close_chunk()
         tail = self._tail(self._data_pos + len(self._pending), serialized_metadata)
         blob = bytes(self._pending) + tail
-        written = os.pwrite(self._fd, blob, self._data_pos)
-        while written < len(blob):  # pwrite may be partial on a signal
-            written += os.pwrite(self._fd, blob[written:], self._data_pos + written)
+        try:
+            self._pwrite_all(blob, self._data_pos)
+        except OSError:
+            self._restore()
+            raise
         self._data_pos += len(self._pending)
         self._pending = bytearray()
+        self._disk_tail = tail
         os.ftruncate(self._fd, self._data_pos + len(tail))
+
+    def _pwrite_all(self, blob: bytes, pos: int) -> None:
+        written = os.pwrite(self._fd, blob, pos)
+        while written < len(blob):  # pwrite may be partial on a signal, or short when the disk fills up
+            written += os.pwrite(self._fd, blob[written:], pos + written)
+
+    def _restore(self) -> None:
+        """The file of the last successful flush again: its tail over what a failed flush left there."""
+        os.ftruncate(self._fd, self._data_pos + len(self._disk_tail))
+        self._pwrite_all(self._disk_tail, self._data_pos)
+
+    def abandon(self) -> None:
+        """Close without writing anything more: the file stays as the last successful flush left it."""
+        if not self.closed:
+            os.close(self._fd)
+            self.closed = True
 
     def close(self, serialized_metadata: str) -> None:
         if self.closed:

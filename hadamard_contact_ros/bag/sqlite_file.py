@@ -4,11 +4,15 @@ Tables ``schema``, ``metadata``, ``topics`` (with ``offered_qos_profiles`` as th
 ``type_description_hash``), ``message_definitions`` and ``messages``. Messages are inserted inside one
 open transaction that :meth:`SqliteFile.flush` commits, so a killed process leaves a database holding
 everything up to the last flush (rollback journal: the next opener discards the uncommitted part; readers
-that open immutable, like rosbags, see the committed state as long as no commit was cut mid-way).
+that open immutable, like rosbags, see the committed state as long as no commit was cut mid-way). A
+commit that fails (the disk is full) is rolled back: the database stays at the last commit, the failure
+is an :class:`OSError` (``ENOSPC``) like a failed write of any other file, and the file takes no more
+writes (:meth:`SqliteFile.abandon` closes it).
 """
 
 from __future__ import annotations
 
+import errno
 import sqlite3
 from pathlib import Path
 
@@ -65,10 +69,25 @@ class SqliteFile:
     def flush(self, serialized_metadata: str) -> None:
         if self.closed:
             return
-        self._cur.execute('INSERT OR REPLACE INTO metadata (id, metadata_version, metadata) VALUES (1, 9, ?)',
-                          (serialized_metadata,))
-        self._cur.execute('COMMIT')
+        try:
+            self._cur.execute('INSERT OR REPLACE INTO metadata (id, metadata_version, metadata) VALUES (1, 9, ?)',
+                              (serialized_metadata,))
+            self._cur.execute('COMMIT')
+        except sqlite3.Error as e:
+            if self._conn.in_transaction:
+                self._conn.rollback()
+            full = getattr(e, 'sqlite_errorcode', None) == sqlite3.SQLITE_FULL or 'full' in str(e)
+            raise OSError(errno.ENOSPC if full else errno.EIO,
+                          'No space left on device' if full else f'sqlite3: {e}') from None
         self._cur.execute('BEGIN')
+
+    def abandon(self) -> None:
+        """Close without committing more: the database stays at the last commit."""
+        if not self.closed:
+            if self._conn.in_transaction:
+                self._conn.rollback()
+            self._conn.close()
+            self.closed = True
 
     def close(self, serialized_metadata: str) -> None:
         if self.closed:

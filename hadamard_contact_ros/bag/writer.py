@@ -22,6 +22,13 @@ Layout (as rosbag2 writes it)::
   after a flush the storage file is complete (see :mod:`.mcap_file` and :mod:`.sqlite_file`), so a process
   killed afterwards leaves a bag that opens and holds everything up to that flush. With ``file``
   compression, metadata.yaml lists only finished (compressed) files until :meth:`close`.
+* Disk full: a flush that cannot write raises :class:`~.errors.BagWriteError` saying ``No space left on
+  device`` and leaves the storage file as the last flush that succeeded wrote it (:mod:`.mcap_file` puts
+  its previous tail back; sqlite3 rolls the open transaction back). From then on the bag is frozen at that
+  flush: :meth:`write` and :meth:`flush` raise the same error, and :meth:`close` closes the storage file
+  without writing to it, rewrites metadata.yaml as of that flush (where it still fits; else it stays one
+  flush behind, its counts short of the storage file's) and raises the error again. The bag opens as it
+  is, without ``reindex``; ``flushed_message_count`` is what its storage files hold.
 
 Type definitions and hashes default to the rosbags Jazzy typestore (:mod:`.typestore`); pass ``msgdef``
 and ``type_hash`` for other types. ``qos`` is the list of offered profiles as dicts
@@ -108,6 +115,10 @@ class BagWriter:
         self._file: McapFile | SqliteFile | None = None
         self._msgtypes: dict[str, int] = {}
         self.closed = False
+        self.flushed_message_count = 0
+        """Messages in the storage files on disk (up to the last flush that succeeded)."""
+        self._failure: str | None = None    # why the bag is frozen at its last flush (a write failed)
+        self._flushed_meta: md.BagMetadata | None = None
         self._open_file()
         self._write_metadata()
 
@@ -146,7 +157,20 @@ class BagWriter:
             self._declare(c)
         # The file is complete from the start, with the rosbag2 metadata record filled in (a reader of an
         # mcap without it assumes metadata version 8 and would misread v9 QoS strings).
-        self._file.flush(md.dump_inner(self.metadata(extra=[name])))
+        self._flush_file(name)
+
+    def _flush_file(self, name: str, close: bool = False) -> None:
+        """Flush (or close) the open storage file; one clear error if the disk is full, the file left as the
+        last flush wrote it."""
+        assert self._file is not None
+        try:
+            (self._file.close if close else self._file.flush)(md.dump_inner(self.metadata(extra=[name])))
+        except OSError as e:
+            self._failure = (f'cannot write {self._file.path}: {e.strerror or e}; the bag keeps what the last '
+                             f'flush wrote ({self.flushed_message_count} messages) and opens as it is')
+            raise BagWriteError(self._failure) from None
+        self.flushed_message_count = self.message_count
+        self._flushed_meta = self.metadata(extra=[] if close or self.mode is CompressionMode.FILE else [name])
 
     def _declare(self, c: Connection) -> None:
         f = self._file
@@ -164,10 +188,8 @@ class BagWriter:
             f.add_topic(c.id, c.topic, c.msgtype, c.serialization_format, md.qos_string(c.qos), c.type_hash)
 
     def _finish_file(self) -> None:
-        f = self._file
-        assert f is not None
         stat = self._files[-1]
-        f.close(md.dump_inner(self.metadata(extra=[stat.name])))
+        self._flush_file(stat.name, close=True)
         name = stat.name
         if self.mode is CompressionMode.FILE:
             src = self.path / name
@@ -216,6 +238,8 @@ class BagWriter:
                                 f'returned by add_connection')
         if self.closed:
             raise BagWriteError(f'bag {self.path} is closed; open a new BagWriter to write more')
+        if self._failure:
+            raise BagWriteError(self._failure)
         stat = self._files[-1]
         if (self.max_bag_duration_ns and stat.count and timestamp_ns - stat.start >= self.max_bag_duration_ns):
             self.split()
@@ -238,14 +262,29 @@ class BagWriter:
     def flush(self) -> None:
         """Write everything so far to the storage file and rewrite metadata.yaml."""
         self._check_open()
-        assert self._file is not None
-        self._file.flush(md.dump_inner(self.metadata(extra=[self._files[-1].name])))
-        self._write_metadata()
+        if self._failure:
+            raise BagWriteError(self._failure)
+        self._flush_file(self._files[-1].name)
+        try:
+            self._write_metadata()
+        except BagWriteError as e:
+            self._failure = str(e)
+            raise
 
     def close(self) -> None:
         """Finish the last file and write the final metadata.yaml. Safe to call twice."""
         if self.closed:
             return
+        if self._failure:
+            assert self._file is not None
+            self._file.abandon()
+            self.closed = True
+            if self._flushed_meta is not None:
+                try:
+                    md.write_atomic(self.path / 'metadata.yaml', md.dump(self._flushed_meta))
+                except BagWriteError:
+                    pass  # no room for it either: the one of the flush before stays
+            raise BagWriteError(self._failure)
         self._finish_file()
         self.closed = True
         self._write_metadata()

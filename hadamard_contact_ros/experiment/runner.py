@@ -29,6 +29,7 @@ from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.files import write_atomic
 from hadamard_contact_ros.experiment.graph import NodeSpec
 from hadamard_contact_ros.experiment.supervisor import Supervisor
+from hadamard_contact_ros.experiment.verdict import failure_reason
 from hadamard_contact_ros.params.errors import ParameterError
 
 RECORDER = 'bag_recorder'
@@ -124,7 +125,8 @@ def watch(sup: Supervisor, finishing: tuple[str, ...], timeout: float) -> None:
         failed = sup.failed()
         if failed:
             p = failed[0]
-            raise ExperimentError(f'node {p.name} failed (exit code {p.poll()}); log {p.log}:\n{p.log_tail()}')
+            raise ExperimentError(f'node {p.name} failed (exit code {p.poll()}){failure_reason(p.name, p.log)}; '
+                                  f'log {p.log}:\n{p.log_tail()}')
         early = [p for p in sup.exited() if p.name not in finishing]
         if early:
             p = early[0]

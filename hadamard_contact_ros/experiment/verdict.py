@@ -8,12 +8,17 @@ malformed or contradicting (``bag``), and the recorder's own loss count from ``D
 ``FAILED:`` naming each topic with its missing steps and the recorder's loss count (exit 1); the metrics,
 computed on the steps covered and marked ``complete: false``, stay for inspection.
 
+:func:`failure_reason` is what the runner adds to the line of a node that failed: the node's own one
+error line from its log and, when the disk of the run is full, ``No space left on device`` (a node that
+cannot write may not get its line into its log either).
+
 Left-out messages that do not cost a step (garbage from a foreign publisher, a second message for a step
 already recorded) are warnings on stderr, one line per kind, naming topics and counts.
 """
 
 from __future__ import annotations
 
+import shutil
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -86,3 +91,21 @@ def check(where: Path, report: dict[str, Any]) -> None:
         f'the bag {where / "bag"} misses loop messages of the {cov["timing"]} run of {cov["steps_expected"]} '
         f'steps: {describe(cov)}{_loss_note(report.get("recorder_lost"), log)}; {where / "metrics.json"} '
         f'holds the first {cov["steps_covered"]} steps only, marked complete: false')
+
+
+def failure_reason(name: str, log: Path) -> str:
+    """``': <the node's first error line>'`` (a line of its log starting ``<name>: ``), plus a note if the
+    disk holding the log is full; ``''`` if there is neither."""
+    try:
+        lines = log.read_text(errors='replace').splitlines()
+    except OSError:
+        lines = []
+    own = [t[len(name) + 2:].strip() for t in lines if t.startswith(f'{name}: ')]
+    reason = f': {own[0]}' if own else ''
+    try:
+        full = shutil.disk_usage(log.parent).free == 0
+    except OSError:
+        full = False
+    if full and 'No space left on device' not in reason:
+        reason += f' (No space left on device: the disk of {log.parent.parent} is full)'
+    return reason
