@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hadamard_contact_ros.bag import BagWriter, open_bag
-from hadamard_contact_ros.bag.coverage import coverage, format_ranges, recorder_loss, step_ranges
+from hadamard_contact_ros.bag.coverage import coverage, format_ranges, recorder_loss, step_ranges, warnings
 from hadamard_contact_ros.bag.reader import read_messages
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.bag_io import run_from_bag, write_run_bag
@@ -126,7 +126,7 @@ def test_undecodable_messages_are_skipped_and_counted(offline_bag, tmp_path):
     assert report['undecodable'] == {T.MASTER_COMMAND: 5, T.SLAVE_STATE: 2}
     assert report['coverage']['complete'] is True and got.steps == run.steps
     assert np.array_equal(got.cmd_m, run.cmd_m) and np.array_equal(got.x_s, run.x_s)
-    lines = verdict.warnings(report)
+    lines = warnings(verdict.metrics_fields(report))
     assert lines == [f'7 message(s) in the bag do not decode (5 on {T.MASTER_COMMAND}, 2 on {T.SLAVE_STATE}): '
                      f'left out; something else published on the graph\'s topics']
     fields = verdict.metrics_fields(report)

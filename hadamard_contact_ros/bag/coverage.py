@@ -78,6 +78,45 @@ class Coverage:
 
 
 
+def _per_topic(counts: Mapping[str, int]) -> str:
+    return ', '.join(f'{n} on {t}' for t, n in sorted(counts.items()))
+
+
+def metrics_fields(report: Mapping[str, Any]) -> dict[str, Any]:
+    """What ``metrics.json`` says about the bag it was computed from, from the ``report`` of
+    ``run_from_bag``/``result_from_bag`` (plus ``recorder_lost`` where a runner knows it): the coverage
+    (``complete``, steps expected and covered, steps missing per topic), the messages that do not decode
+    per topic (``undecodable``), those left out as malformed or contradicting (``bag``)."""
+    left_out = ('malformed', 'conflicts', 'parameter_changes')
+    out = {**report['coverage'], 'undecodable': dict(report.get('undecodable', {})),
+           'bag': {k: report[k] for k in left_out if k in report}}
+    if 'recorder_lost' in report:
+        out['recorder_lost'] = report['recorder_lost']
+    return out
+
+
+def warnings(fields: Mapping[str, Any], incomplete: bool = True) -> list[str]:
+    """One line per thing a reader of :func:`metrics_fields` must know: undecodable or contradicting
+    messages left out, a loss the recorder reports, and (``incomplete``) the steps missing."""
+    out = []
+    undecodable = fields.get('undecodable') or {}
+    if undecodable:
+        out.append(f'{sum(undecodable.values())} message(s) in the bag do not decode ({_per_topic(undecodable)}): '
+                   f'left out; something else published on the graph\'s topics')
+    bag = fields.get('bag') or {}
+    if bag.get('malformed') or bag.get('conflicts'):
+        out.append(f'the bag holds {bag.get("malformed", 0)} malformed messages (left out) and '
+                   f'{bag.get("conflicts", 0)} that contradict an earlier one for the same step (the first '
+                   f'kept): something else published on the graph\'s topics')
+    if fields.get('recorder_lost') and fields.get('complete'):
+        out.append(f'the recorder reports {fields["recorder_lost"]} message(s) lost, none of them a loop '
+                   f'message the analysis needs')
+    if incomplete and fields.get('complete') is False:
+        out.append(f'incomplete run: {describe(fields)}; the metrics cover the first {fields["steps_covered"]} of '
+                   f'{fields["steps_expected"]} steps (complete: false)')
+    return out
+
+
 def describe(cov: Mapping[str, Any]) -> str:
     """One line from :meth:`Coverage.as_dict`: which topic misses which steps."""
     return '; '.join(f'{t} misses {m["count"]} steps ({m["steps"]})' for t, m in cov.get('missing_steps', {}).items())

@@ -5,7 +5,11 @@
 The report is chosen from the bag's topics (bilateral: ``/master/joint_states``; paddle foot:
 ``/foot/joint_states``). ``--compare`` overlays other runs of the same kind; ``--csv`` writes every topic
 as a table ``DIR/csv/<topic>.csv`` (one row per message, header stamp and flattened numeric fields).
-A missing, truncated or foreign bag gives one error line and exit status 1.
+A missing, truncated or foreign bag gives one error line and exit status 1. A bag that misses loop
+messages, or holds messages that do not decode, is analysed on what it holds and says so: a warning line
+on stderr per finding, and ``complete``, the steps covered, the steps missing per topic and the
+undecodable messages per topic in ``metrics.json``. The timing of the run (lockstep or free-running,
+which decides what complete means) is read from the ``params.yaml`` beside the bag (lockstep without one).
 """
 
 from __future__ import annotations
@@ -16,6 +20,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import yaml
+
+from hadamard_contact_ros.bag.coverage import metrics_fields, warnings
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.bag.reader import open_bag
 
@@ -47,12 +54,13 @@ def _flatten(prefix: str, value: Any, out: dict[str, Any]) -> None:
 
 
 def export_csv(path: Path, out: Path) -> list[Path]:
-    """One CSV per topic with the bag time and every field of each message."""
+    """One CSV per topic with the bag time and every field of each message (those that do not decode
+    are left out, as in the metrics)."""
     rows: dict[str, list[dict[str, Any]]] = {}
     with open_bag(path) as bag:
-        for m in bag.messages():
+        for m, msg in bag.decoded():
             flat: dict[str, Any] = {'bag_time_ns': m.timestamp_ns}
-            _flatten('', bag.deserialize(m), flat)
+            _flatten('', msg, flat)
             rows.setdefault(m.topic, []).append(flat)
     written = []
     (out / 'csv').mkdir(parents=True, exist_ok=True)
@@ -67,12 +75,24 @@ def export_csv(path: Path, out: Path) -> list[Path]:
     return written
 
 
+def free_running(bag: Path) -> bool:
+    """Whether the run of ``bag`` was free-running, by the ``params.yaml`` of its run beside it."""
+    side = bag.resolve().parent / 'params.yaml'
+    try:
+        doc = yaml.safe_load(side.read_text()) if side.exists() else None
+    except (OSError, yaml.YAMLError, UnicodeDecodeError):
+        doc = None
+    params = doc.get('master_plant', {}).get('ros__parameters', {}) if isinstance(doc, dict) else {}
+    return isinstance(params, dict) and params.get('timing') == 'free_running'
+
+
 def analyze_bilateral(bag: Path, out: Path, label: str, compare: list[Path]) -> dict[str, Any]:
     from hadamard_contact_ros.bilateral.bag_io import run_from_bag
     from hadamard_contact_ros.bilateral.report import report_comparison, report_run
 
-    run = run_from_bag(bag)
-    metrics = report_run(run, out, label, extra={'source': str(bag)})
+    seen: dict[str, Any] = {}
+    run = run_from_bag(bag, report=seen, hold=free_running(bag))
+    metrics = report_run(run, out, label, extra={'source': str(bag), **metrics_fields(seen)})
     if compare:
         runs, allm = {label: run}, {label: metrics}
         for i, other in enumerate(compare):
@@ -109,6 +129,8 @@ def main(argv: list[str] | None = None) -> None:
     except BagError as e:
         print(f'analyze: {e}', file=sys.stderr)
         sys.exit(1)
+    for line in warnings(metrics):
+        print(f'analyze: warning: {line}', file=sys.stderr)
     shown = {k: v for k, v in metrics.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
     print(f'analyze: {kind} run {label!r} -> {out}')
     for k, v in list(shown.items())[:20]:

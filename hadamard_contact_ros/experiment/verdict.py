@@ -1,7 +1,7 @@
 """The runners' verdict on the bag of a run: read it, say what it lacks, fail a run that is not whole.
 
 After the graph has finished, the runner reads ``DIR/bag`` back (by header stamp) through :func:`read_run`
-and writes its metrics with :func:`metrics_fields` merged in: ``complete`` (every loop message of every
+and writes its metrics with :func:`~hadamard_contact_ros.bag.coverage.metrics_fields` merged in: ``complete`` (every loop message of every
 step is in the bag, :mod:`hadamard_contact_ros.bag.coverage`), the steps expected and covered, the steps
 missing per topic, the messages that do not decode per topic (``undecodable``), those left out as
 malformed or contradicting (``bag``), and the recorder's own loss count from ``DIR/logs/bag_recorder.log``. Then :func:`check` fails an incomplete run:
@@ -24,7 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
-from hadamard_contact_ros.bag.coverage import describe, recorder_loss
+from hadamard_contact_ros.bag.coverage import describe, metrics_fields, recorder_loss, warnings
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.experiment.errors import ExperimentError
 
@@ -47,38 +47,9 @@ def read_run(prog: str, where: Path, read: Callable[[dict[str, Any]], R]) -> tup
     except BagError as e:
         raise ExperimentError(f'{e}{_loss_note(recorder_loss(log), log)}') from None
     report['recorder_lost'] = recorder_loss(log)
-    for line in warnings(report):
+    for line in warnings(metrics_fields(report), incomplete=False):  # check() fails an incomplete run
         print(f'{prog}: warning: {line}', file=sys.stderr, flush=True)
     return result, report
-
-
-def _per_topic(counts: dict[str, int]) -> str:
-    return ', '.join(f'{n} on {t}' for t, n in sorted(counts.items()))
-
-
-def warnings(report: dict[str, Any]) -> list[str]:
-    """One line per kind of message left out that costs no step."""
-    out = []
-    if report.get('undecodable'):
-        out.append(f'{sum(report["undecodable"].values())} message(s) in the bag do not decode '
-                   f'({_per_topic(report["undecodable"])}): left out; something else published on the '
-                   f'graph\'s topics')
-    if report.get('malformed') or report.get('conflicts'):
-        out.append(f'the bag holds {report.get("malformed", 0)} malformed messages (left out) and '
-                   f'{report.get("conflicts", 0)} that contradict an earlier one for the same step (the first '
-                   f'kept): something else published on the graph\'s topics')
-    if report.get('recorder_lost') and report['coverage']['complete']:
-        out.append(f'the recorder reports {report["recorder_lost"]} message(s) lost, none of them a loop '
-                   f'message the analysis needs')
-    return out
-
-
-def metrics_fields(report: dict[str, Any]) -> dict[str, Any]:
-    """What ``metrics.json`` says about the bag it was computed from."""
-    left_out = ('malformed', 'conflicts', 'parameter_changes')
-    return {**report['coverage'], 'recorder_lost': report.get('recorder_lost'),
-            'undecodable': dict(report.get('undecodable', {})),
-            'bag': {k: report[k] for k in left_out if k in report}}
 
 
 def check(where: Path, report: dict[str, Any]) -> None:
