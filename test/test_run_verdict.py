@@ -5,7 +5,9 @@ decode are skipped and counted, never a traceback."""
 from __future__ import annotations
 
 import json
-import signal
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +24,7 @@ from hadamard_contact_ros.experiment import verdict
 from hadamard_contact_ros.experiment.errors import ExperimentError
 
 GARBAGE = b'\x07\x07garbage, not CDR at all'
+REPO = Path(__file__).resolve().parents[1]
 TS_NS = 1_000_000
 
 
@@ -49,10 +52,9 @@ def test_coverage_lockstep_and_free_running():
 
 
 def _stamp_step(bag, m) -> int | None:
-    if m.topic == T.CLOCK_TOPIC:
-        return None
-    s = bag.deserialize(m).header.stamp
-    return (s.sec * 1_000_000_000 + s.nanosec) // TS_NS
+    """The step of a stamped message; None for the others (/clock, /foot/parameters)."""
+    header = getattr(bag.deserialize(m), 'header', None)
+    return None if header is None else (header.stamp.sec * 1_000_000_000 + header.stamp.nanosec) // TS_NS
 
 
 def copy_bag(src: Path, dst: Path, drop=lambda topic, step: False, garbage: dict[str, int] | None = None) -> Path:
@@ -150,3 +152,40 @@ def test_an_unreadable_bag_is_one_failed_line(tmp_path):
     (tmp_path / 'bag').mkdir()
     with pytest.raises(ExperimentError, match='no metadata.yaml.*did not report closing the bag'):
         verdict.read_run('bilateral', tmp_path, lambda rep: run_from_bag(tmp_path / 'bag', report=rep))
+
+
+@pytest.fixture(scope='module')
+def foot_offline(tmp_path_factory):
+    out = tmp_path_factory.mktemp('foot') / 'run'
+    r = subprocess.run([sys.executable, '-m', 'hadamard_contact_ros.experiment.paddle_foot', '--offline', '--steps',
+                        '1', '--no-figures', '--out', str(out)], cwd=REPO, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def test_foot_bag_with_a_gap_is_incomplete_and_analyze_says_so(foot_offline, tmp_path):
+    from hadamard_contact_ros.foot import topics as F
+    from hadamard_contact_ros.foot.bag_io import result_from_bag
+    whole: dict = {}
+    result_from_bag(foot_offline / 'bag', report=whole)
+    n = whole['coverage']['steps_expected']
+    assert whole['coverage']['complete'] is True and whole['coverage']['steps_covered'] == n > 1000
+    run = tmp_path / 'run'
+    run.mkdir()
+    shutil.copy(foot_offline / 'params.yaml', run / 'params.yaml')   # says lockstep (the default)
+    copy_bag(foot_offline / 'bag', run / 'bag', lambda topic, k: topic == F.COMMAND and k == 500,
+             garbage={F.CORNER_GAPS: 3})
+    report: dict = {}
+    result_from_bag(run / 'bag', report=report, steps=n)
+    assert report['coverage']['missing_steps'] == {F.COMMAND: {'count': 1, 'steps': '500'}}
+    assert report['coverage']['steps_covered'] == 500 and report['undecodable'] == {F.CORNER_GAPS: 3}
+    r = subprocess.run([sys.executable, '-m', 'hadamard_contact_ros.cli.analyze', str(run / 'bag')], cwd=REPO,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    warned = [line for line in r.stderr.splitlines() if line.startswith('analyze: warning: ')]
+    assert len(warned) == 2, r.stderr
+    assert f'3 message(s) in the bag do not decode (3 on {F.CORNER_GAPS})' in warned[0]
+    assert f'incomplete run: {F.COMMAND} misses 1 steps (500); the metrics cover the first 500 of {n}' in warned[1]
+    m = json.loads((run / 'metrics.json').read_text())
+    assert m['complete'] is False and m['steps_covered'] == 500 and m['undecodable'] == {F.CORNER_GAPS: 3}

@@ -156,3 +156,22 @@ def recorder_loss(log: Path) -> int | None:
         return None
     found = _RECORDED.findall(text)
     return int(found[-1][2]) if found else None
+
+
+def run_timing(bag: str | Path, node: str) -> str | None:
+    """``lockstep`` or ``free_running``: the ``timing`` of ``node`` (or of ``'**'``) in the ``params.yaml``
+    of the run beside ``bag`` (lockstep, the default, when neither sets it); None without a readable one."""
+    import yaml
+
+    side = Path(bag).resolve().parent / 'params.yaml'
+    try:
+        doc = yaml.safe_load(side.read_text())
+    except (OSError, yaml.YAMLError, UnicodeDecodeError):
+        return None
+    if not isinstance(doc, dict):
+        return None
+    for section in (node, '**'):
+        params = (doc.get(section) or {}).get('ros__parameters') if isinstance(doc.get(section), dict) else None
+        if isinstance(params, dict) and params.get('timing') in ('lockstep', 'free_running'):
+            return params['timing']
+    return 'lockstep'

@@ -16,13 +16,12 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import sys
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from hadamard_contact_ros.bag.coverage import metrics_fields, warnings
+from hadamard_contact_ros.bag.coverage import metrics_fields, run_timing, warnings
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.bag.reader import open_bag
 
@@ -75,23 +74,12 @@ def export_csv(path: Path, out: Path) -> list[Path]:
     return written
 
 
-def free_running(bag: Path) -> bool:
-    """Whether the run of ``bag`` was free-running, by the ``params.yaml`` of its run beside it."""
-    side = bag.resolve().parent / 'params.yaml'
-    try:
-        doc = yaml.safe_load(side.read_text()) if side.exists() else None
-    except (OSError, yaml.YAMLError, UnicodeDecodeError):
-        doc = None
-    params = doc.get('master_plant', {}).get('ros__parameters', {}) if isinstance(doc, dict) else {}
-    return isinstance(params, dict) and params.get('timing') == 'free_running'
-
-
 def analyze_bilateral(bag: Path, out: Path, label: str, compare: list[Path]) -> dict[str, Any]:
     from hadamard_contact_ros.bilateral.bag_io import run_from_bag
     from hadamard_contact_ros.bilateral.report import report_comparison, report_run
 
     seen: dict[str, Any] = {}
-    run = run_from_bag(bag, report=seen, hold=free_running(bag))
+    run = run_from_bag(bag, report=seen, hold=run_timing(bag, 'master_plant') == 'free_running')
     metrics = report_run(run, out, label, extra={'source': str(bag), **metrics_fields(seen)})
     if compare:
         runs, allm = {label: run}, {label: metrics}
@@ -129,7 +117,7 @@ def main(argv: list[str] | None = None) -> None:
     except BagError as e:
         print(f'analyze: {e}', file=sys.stderr)
         sys.exit(1)
-    for line in warnings(metrics):
+    for line in warnings(json.loads((out / 'metrics.json').read_text())):  # what the report says of the bag
         print(f'analyze: warning: {line}', file=sys.stderr)
     shown = {k: v for k, v in metrics.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
     print(f'analyze: {kind} run {label!r} -> {out}')

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from hadamard_contact_ros.bag.coverage import coverage
+from hadamard_contact_ros.bag.coverage import coverage, run_timing
 from hadamard_contact_ros.bag.errors import BagError, MessageDecodeError
 from hadamard_contact_ros.bag.metadata import make_qos
 from hadamard_contact_ros.bag.reader import open_bag
@@ -153,7 +153,8 @@ def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | N
     ``0..K-1``, so the last row of ``command`` (never sent) is NaN. A free-running run (answers that do
     not start at step 0, or with steps left out, e.g. while the controller was stopped) keeps every state;
     steps without an answer have NaN commands and the controller's codes of the step before.
-    ``free_running`` says which the run was (None: judged from the answers as above).
+    ``free_running`` says which the run was (None: the ``params.yaml`` of the run beside the bag says, else
+    it is judged from the answers as above).
 
     Whether that is the whole run goes to ``report['coverage']`` (:meth:`~..bag.coverage.Coverage.as_dict`:
     ``complete``, the steps covered, the steps missing per topic) for a run of ``steps`` steps (default: up
@@ -220,6 +221,8 @@ def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | N
     # Lockstep, the answers are those of steps 0..m-1. Free-running, the controller answers the states it
     # gets from its first one on (not necessarily step 0) and none while it is stopped: then every state
     # counts, and a step without an answer has NaN commands, the controller's codes held from before.
+    if free_running is None and run_timing(path, PLANT) is not None:
+        free_running = run_timing(path, PLANT) == 'free_running'
     free = any(ns > n_answers * ts_ns for t in answers for ns in per_topic[t]) if free_running is None \
         else free_running
     n = n_states - 1 if free else min(n_states - 1, n_answers)
