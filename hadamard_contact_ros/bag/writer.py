@@ -163,14 +163,16 @@ class BagWriter:
         """Flush (or close) the open storage file; one clear error if the disk is full, the file left as the
         last flush wrote it."""
         assert self._file is not None
+        meta = self.metadata(extra=[name])
         try:
-            (self._file.close if close else self._file.flush)(md.dump_inner(self.metadata(extra=[name])))
+            (self._file.close if close else self._file.flush)(md.dump_inner(meta))
         except OSError as e:
             self._failure = (f'cannot write {self._file.path}: {e.strerror or e}; the bag keeps what the last '
                              f'flush wrote ({self.flushed_message_count} messages) and opens as it is')
             raise BagWriteError(self._failure) from None
         self.flushed_message_count = self.message_count
-        self._flushed_meta = self.metadata(extra=[] if close or self.mode is CompressionMode.FILE else [name])
+        # what metadata.yaml says of this state (it lists the open file, except with file compression)
+        self._flushed_meta = self.metadata() if close or self.mode is CompressionMode.FILE else meta
 
     def _declare(self, c: Connection) -> None:
         f = self._file
@@ -265,8 +267,9 @@ class BagWriter:
         if self._failure:
             raise BagWriteError(self._failure)
         self._flush_file(self._files[-1].name)
+        assert self._flushed_meta is not None
         try:
-            self._write_metadata()
+            md.write_atomic(self.path / 'metadata.yaml', md.dump(self._flushed_meta))
         except BagWriteError as e:
             self._failure = str(e)
             raise
