@@ -189,3 +189,21 @@ def test_foot_bag_with_a_gap_is_incomplete_and_analyze_says_so(foot_offline, tmp
     assert f'incomplete run: {F.COMMAND} misses 1 steps (500); the metrics cover the first 500 of {n}' in warned[1]
     m = json.loads((run / 'metrics.json').read_text())
     assert m['complete'] is False and m['steps_covered'] == 500 and m['undecodable'] == {F.CORNER_GAPS: 3}
+
+
+def test_the_period_is_not_taken_from_a_foreign_stamp(offline_bag, tmp_path):
+    """A foreign state stamped before the run (negative) or off the grid leaves the period and the run alone."""
+    src, run = offline_bag
+    bag = tmp_path / 'bag'
+    with open_bag(src) as old, BagWriter(bag) as out:
+        conns = {c.topic: out.add_connection(c.topic, c.msgtype) for c in old.connections}
+        for m in old.messages():
+            out.write(conns[m.topic], m.timestamp_ns, m.data)
+        from hadamard_contact_ros.bag import serialize
+        for ns in (-4_408_000_000, -4_272_000_000, 592_333_333):
+            out.write(conns[T.MASTER_STATE], 0, serialize(
+                {'header': {'stamp': {'sec': ns // 10**9, 'nanosec': ns % 10**9}}, 'name': [T.MASTER_JOINT],
+                 'position': [1.0], 'velocity': [0.0], 'effort': [0.0]}, T.TYPES[T.MASTER_STATE]))
+    report: dict = {}
+    got = run_from_bag(bag, report=report, steps=run.steps)
+    assert got.ts == run.ts and report['coverage']['complete'] and np.array_equal(got.x_m, run.x_m)

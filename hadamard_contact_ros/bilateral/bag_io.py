@@ -8,6 +8,7 @@ bag time; a step recorded twice (a re-sent state) must carry the same data, else
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -121,6 +122,15 @@ def _values(msg: Any, fields: list[tuple[str, int, str]]) -> list[float]:
     return out
 
 
+def _period(stamps: list[int], path: str | Path) -> float:
+    """The sampling period of sorted state stamps [s]: the most common spacing of consecutive ones (a
+    foreign message stamped off the grid or out of the run shifts a difference or two, never the mode)."""
+    gaps = [b - a for a, b in zip(stamps, stamps[1:]) if b > a]
+    if not gaps:
+        raise BagError(f'{path}: fewer than two master states; nothing to analyse')
+    return Counter(gaps).most_common(1)[0][0] / 1e9
+
+
 def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: bool = False,
                  conflicts: str = 'raise', report: dict | None = None, steps: int | None = None) -> BilateralRun:
     """The run recorded in a bilateral bag (raises :class:`BagError` saying what is missing).
@@ -134,8 +144,9 @@ def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: b
     free-running bags, where a step may have no answer (the plants held the previous one): every step with
     both states counts, and an answer missing at a step is the previous one (0 before the first).
 
-    ``ts`` defaults to the spacing of the master's state stamps. A run that ended early (a node died) gives
-    shorter arrays: states up to the last step recorded on both plants, the rest up to one step less.
+    ``ts`` defaults to the most common spacing of the master's state stamps. A run that ended early (a node
+    died) gives shorter arrays: states up to the last step recorded on both plants, the rest up to one step
+    less.
 
     Whether that is the whole run goes to ``report['coverage']`` (:meth:`~..bag.coverage.Coverage.as_dict`:
     ``complete``, the steps covered, the steps missing per topic) for a run of ``steps`` steps (default: up
@@ -166,11 +177,8 @@ def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: b
                 raise BagError(f'{path}: {m.topic} has two different messages stamped {ns} ns '
                                f'({seen} vs {vals}): two runs in one bag?')
         counts['undecodable'] = dict(bag.undecodable)
-    stamps = sorted(per_topic[T.MASTER_STATE])
     if ts is None:
-        if len(stamps) < 2:
-            raise BagError(f'{path}: fewer than two master states; nothing to analyse')
-        ts = (stamps[1] - stamps[0]) / 1e9
+        ts = _period(sorted(ns for ns in per_topic[T.MASTER_STATE] if ns >= 0), path)
     ts_ns = int(round(ts * 1e9))
 
     def series(topic: str, count: int) -> np.ndarray:

@@ -139,9 +139,10 @@ def _run(a: argparse.Namespace) -> int | None:
         print(f'bilateral: running {name} graph -> {where}', flush=True)
         summary = run_graph(a.config, name, sets, where, a.storage, a.all_in_one, a.executor, a.timeout)
         (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
-        run, seen = verdict.read_run('bilateral', where, lambda rep: run_from_bag(
-            where / 'bag', hold=a.timing == 'free_running', conflicts='first', report=rep, steps=summary['steps']))
         cfg = load_config(a.config, parse_overrides(sets))
+        run, seen = verdict.read_run('bilateral', where, lambda rep: run_from_bag(
+            where / 'bag', cfg.master.ts, hold=a.timing == 'free_running', conflicts='first', report=rep,
+            steps=summary['steps']))
         m = report_run(run, where, name, cfg.wall.position if cfg.wall.enabled else None,
                        {'source': 'graph', 'steps_per_second': summary['steps_per_second'],
                         'real_time_factor': summary['real_time_factor'], **verdict.metrics_fields(seen)})
