@@ -61,9 +61,19 @@ class SqliteFile:
         self._cur.execute('INSERT INTO topics VALUES (?, ?, ?, ?, ?, ?)',
                           (topic_id, name, msgtype, serialization_format, qos, type_hash))
 
+    def _failed(self, e: sqlite3.Error) -> OSError:
+        """Roll the open transaction back (the database stays at the last commit); the error as an OSError."""
+        if self._conn.in_transaction:
+            self._conn.rollback()
+        full = getattr(e, 'sqlite_errorcode', None) == sqlite3.SQLITE_FULL or 'full' in str(e)
+        return OSError(errno.ENOSPC if full else errno.EIO, 'No space left on device' if full else f'sqlite3: {e}')
+
     def write(self, topic_id: int, timestamp: int, data: bytes | memoryview) -> None:
-        self._cur.execute('INSERT INTO messages (topic_id, timestamp, data) VALUES (?, ?, ?)',
-                          (topic_id, timestamp, data))
+        try:
+            self._cur.execute('INSERT INTO messages (topic_id, timestamp, data) VALUES (?, ?, ?)',
+                              (topic_id, timestamp, data))
+        except sqlite3.Error as e:  # the page cache spilling to a full disk
+            raise self._failed(e) from None
         self._bytes += len(data) + 24
 
     def flush(self, serialized_metadata: str) -> None:
@@ -74,11 +84,7 @@ class SqliteFile:
                               (serialized_metadata,))
             self._cur.execute('COMMIT')
         except sqlite3.Error as e:
-            if self._conn.in_transaction:
-                self._conn.rollback()
-            full = getattr(e, 'sqlite_errorcode', None) == sqlite3.SQLITE_FULL or 'full' in str(e)
-            raise OSError(errno.ENOSPC if full else errno.EIO,
-                          'No space left on device' if full else f'sqlite3: {e}') from None
+            raise self._failed(e) from None
         self._cur.execute('BEGIN')
 
     def abandon(self) -> None:

@@ -167,12 +167,18 @@ class BagWriter:
         try:
             (self._file.close if close else self._file.flush)(md.dump_inner(meta))
         except OSError as e:
-            self._failure = (f'cannot write {self._file.path}: {e.strerror or e}; the bag keeps what the last '
-                             f'flush wrote ({self.flushed_message_count} messages) and opens as it is')
-            raise BagWriteError(self._failure) from None
+            raise self._fail(e) from None
         self.flushed_message_count = self.message_count
-        # what metadata.yaml says of this state (it lists the open file, except with file compression)
-        self._flushed_meta = self.metadata() if close or self.mode is CompressionMode.FILE else meta
+        # what metadata.yaml says of this state (it lists this file, except with file compression, which lists
+        # a file once it is compressed)
+        self._flushed_meta = self.metadata() if self.mode is CompressionMode.FILE else meta
+
+    def _fail(self, e: OSError) -> BagWriteError:
+        """Freeze the bag at its last flush (see the module doc); the error to raise."""
+        assert self._file is not None
+        self._failure = (f'cannot write {self._file.path}: {e.strerror or e}; the bag keeps what the last flush '
+                         f'wrote ({self.flushed_message_count} messages) and opens as it is')
+        return BagWriteError(self._failure)
 
     def _declare(self, c: Connection) -> None:
         f = self._file
@@ -250,7 +256,10 @@ class BagWriter:
             data = zstd.compress(data)
         f = self._file
         assert f is not None
-        f.write(conn.id, timestamp_ns, data)
+        try:
+            f.write(conn.id, timestamp_ns, data)
+        except OSError as e:
+            raise self._fail(e) from None
         conn.message_count += 1
         stat.count += 1
         stat.per_conn[conn.id] += 1
