@@ -207,3 +207,15 @@ def test_the_period_is_not_taken_from_a_foreign_stamp(offline_bag, tmp_path):
     report: dict = {}
     got = run_from_bag(bag, report=report, steps=run.steps)
     assert got.ts == run.ts and report['coverage']['complete'] and np.array_equal(got.x_m, run.x_m)
+
+
+def test_a_bag_without_step_0_still_names_what_is_missing(offline_bag, tmp_path):
+    src, run = offline_bag
+    (tmp_path / 'logs').mkdir()
+    copy_bag(src, tmp_path / 'bag', lambda topic, k: topic == T.SLAVE_STATE and k is not None and k < 40)
+    with pytest.raises(ExperimentError) as e:
+        verdict.read_run('bilateral', tmp_path, lambda rep: run_from_bag(tmp_path / 'bag', report=rep,
+                                                                         steps=run.steps))
+    text = str(e.value)
+    assert 'states do not start at t = 0' in text and f'{T.SLAVE_STATE} misses 40 steps (0-39)' in text
+    assert text.endswith('; no metrics written')

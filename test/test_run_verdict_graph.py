@@ -43,12 +43,16 @@ def test_a_recorder_that_misses_steps_fails_the_run(tmp_path):
     failed = [line for line in stderr.splitlines() if 'FAILED:' in line]
     assert len(failed) == 1, stderr
     line = failed[0]
-    assert f'{T.MASTER_STATE} misses' in line and 'of 3000 steps' in line and 'marked complete: false' in line
+    assert f'{T.MASTER_STATE} misses' in line, line
     lost = read_text(out / 'logs' / 'bag_recorder.log').rsplit('(lost ', 1)[1].split(')')[0]
     assert f'the recorder reports {lost} message(s) lost' in line
-    m = json.loads((out / 'metrics.json').read_text())
-    assert m['complete'] is False and m['steps_expected'] == 3000 and m['steps_covered'] < 3000
-    assert m['missing_steps'][T.MASTER_STATE]['count'] > 0 and m['recorder_lost'] == int(lost)
+    if 'no metrics written' in line:  # the recorder got no state of step 0 before it was stopped
+        assert 'states do not start at t = 0' in line and not (out / 'metrics.json').exists()
+    else:
+        assert 'of 3000 steps' in line and 'marked complete: false' in line
+        m = json.loads((out / 'metrics.json').read_text())
+        assert m['complete'] is False and m['steps_expected'] == 3000 and m['steps_covered'] < 3000
+        assert m['missing_steps'][T.MASTER_STATE]['count'] > 0 and m['recorder_lost'] == int(lost)
     print(f'\nrecorder stopped: {line}')
 
 

@@ -198,13 +198,15 @@ def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: b
         return k
 
     n_states = min(contiguous(T.MASTER_STATE), contiguous(T.SLAVE_STATE))
+    on_grid = {t: {ns // ts_ns for ns in per_topic[t] if ns % ts_ns == 0} for t in _FIELDS if t in present}
+    plants = [T.MASTER_STATE, T.SLAVE_STATE]
+    answers = [t for t in on_grid if t not in plants]
+    counts['coverage'] = coverage(on_grid, plants, answers, 0, steps, hold).as_dict()  # if nothing reads
     if n_states < 2:
         raise BagError(f'{path}: the plants\' states do not start at t = 0 with period {ts} s')
     answered = [contiguous(t) for t in (T.MASTER_FORCE, T.SLAVE_FORCE, T.MASTER_COMMAND, T.SLAVE_COMMAND)]
     n = n_states - 1 if hold else min([n_states - 1] + answered)
-    on_grid = {t: {ns // ts_ns for ns in per_topic[t] if ns % ts_ns == 0} for t in _FIELDS if t in present}
-    plants = [T.MASTER_STATE, T.SLAVE_STATE]
-    counts['coverage'] = coverage(on_grid, plants, [t for t in on_grid if t not in plants], n, steps, hold).as_dict()
+    counts['coverage'] = coverage(on_grid, plants, answers, n, steps, hold).as_dict()
     if n < 1 or (hold and not all(per_topic[t] for t in (T.MASTER_COMMAND, T.SLAVE_COMMAND))):
         raise BagError(f'{path}: no step was answered (no forces or commands recorded)')
     cols: dict[str, np.ndarray] = {}

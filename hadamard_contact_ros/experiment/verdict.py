@@ -45,7 +45,9 @@ def read_run(prog: str, where: Path, read: Callable[[dict[str, Any]], R]) -> tup
     try:
         result = read(report)
     except BagError as e:
-        raise ExperimentError(f'{e}{_loss_note(recorder_loss(log), log)}') from None
+        cov = report.get('coverage')
+        missing = f'; {describe(cov)}' if cov and not cov['complete'] else ''
+        raise ExperimentError(f'{e}{missing}{_loss_note(recorder_loss(log), log)}; no metrics written') from None
     report['recorder_lost'] = recorder_loss(log)
     for line in warnings(metrics_fields(report), incomplete=False):  # check() fails an incomplete run
         print(f'{prog}: warning: {line}', file=sys.stderr, flush=True)

@@ -212,8 +212,6 @@ def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | N
         return k
 
     n_states = min(contiguous(t) for t in T.PLANT_TOPICS)
-    if n_states < 2:
-        raise BagError(f'{path}: the plant\'s states do not start at t = 0 with period {cfg.plant.control_period} s')
     # /foot/saturation came later than the other answers: a bag without it still reads (no reference then)
     with_reference = T.SATURATION in present
     answers = [t for t in T.CONTROLLER_TOPICS if with_reference or t != T.SATURATION]
@@ -227,7 +225,9 @@ def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | N
         else free_running
     n = n_states - 1 if free else min(n_states - 1, n_answers)
     on_grid = {t: {ns // ts_ns for ns in per_topic[t] if ns % ts_ns == 0} for t in (*T.PLANT_TOPICS, *answers)}
-    counts['coverage'] = coverage(on_grid, T.PLANT_TOPICS, answers, n, steps, free).as_dict()
+    counts['coverage'] = coverage(on_grid, T.PLANT_TOPICS, answers, max(n, 0), steps, free).as_dict()
+    if n_states < 2:
+        raise BagError(f'{path}: the plant\'s states do not start at t = 0 with period {cfg.plant.control_period} s')
     if n < 1 or not any(per_topic[T.COMMAND]):
         raise BagError(f'{path}: no step was answered (no commands recorded)')
 
