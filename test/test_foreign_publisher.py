@@ -10,7 +10,7 @@ import subprocess
 import pytest
 from fault_helpers import domain_of, read_text, stop_runner, wait_started
 from graph_helpers import start_experiment
-from nodes_util import PUBLISHER, PY, ROOT, Proc, domain, ros_env  # noqa: F401 - fixture
+from nodes_util import PUBLISHER, PY, ROOT, Proc, ros_env
 
 from hadamard_contact_ros.bilateral import topics as T
 

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
-from nodes_util import PY, ROOT, Proc, domain, recorder, ros_env  # noqa: F401 - fixture
+from nodes_util import PY, ROOT, Proc, recorder, ros_env
 
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.bag.reader import bag_info, read_messages

@@ -8,12 +8,14 @@ bag time; a step recorded twice (a re-sent state) must carry the same data, else
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from hadamard_contact_ros.lockstep.coverage import coverage
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.bag.metadata import make_qos
 from hadamard_contact_ros.bag.reader import open_bag
@@ -121,8 +123,17 @@ def _values(msg: Any, fields: list[tuple[str, int, str]]) -> list[float]:
     return out
 
 
+def _period(stamps: list[int], path: str | Path) -> float:
+    """The sampling period of sorted state stamps [s]: the most common spacing of consecutive ones (a
+    foreign message stamped off the grid or out of the run shifts a difference or two, never the mode)."""
+    gaps = [b - a for a, b in zip(stamps, stamps[1:]) if b > a]
+    if not gaps:
+        raise BagError(f'{path}: fewer than two master states; nothing to analyse')
+    return Counter(gaps).most_common(1)[0][0] / 1e9
+
+
 def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: bool = False,
-                 conflicts: str = 'raise', report: dict | None = None) -> BilateralRun:
+                 conflicts: str = 'raise', report: dict | None = None, steps: int | None = None) -> BilateralRun:
     """The run recorded in a bilateral bag (raises :class:`BagError` saying what is missing).
 
     ``accept(topic, msg) -> bool``, if given, selects the messages to use (e.g. to leave out what a test's
@@ -134,20 +145,25 @@ def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: b
     free-running bags, where a step may have no answer (the plants held the previous one): every step with
     both states counts, and an answer missing at a step is the previous one (0 before the first).
 
-    ``ts`` defaults to the spacing of the master's state stamps. A run that ended early (a node died) gives
-    shorter arrays: states up to the last step recorded on both plants, the rest up to one step less.
+    ``ts`` defaults to the most common spacing of the master's state stamps. A run that ended early (a node
+    died) gives shorter arrays: states up to the last step recorded on both plants, the rest up to one step
+    less.
+
+    Whether that is the whole run goes to ``report['coverage']`` (:meth:`~..bag.coverage.Coverage.as_dict`:
+    ``complete``, the steps covered, the steps missing per topic) for a run of ``steps`` steps (default: up
+    to the last state recorded), lockstep or (``hold``) free-running. Messages that do not decode (garbage
+    bytes on a topic) are skipped and counted per topic in ``report['undecodable']``.
     """
     per_topic: dict[str, dict[int, list[float]]] = {t: {} for t in _FIELDS}
     counts = report if report is not None else {}
-    counts.update(malformed=0, conflicts=0)
+    counts.update(malformed=0, conflicts=0, undecodable={})
     with open_bag(path) as bag:
         present = {c.topic for c in bag.connections}
         missing = [t for t in (T.MASTER_STATE, T.SLAVE_STATE) if t not in present]
         if missing:
             raise BagError(f'{path}: not a bilateral bag, no {", ".join(missing)}; record the bilateral graph '
                            f'(experiments/bilateral.sh) or pass another bag')
-        for m in bag.messages(list(_FIELDS)):
-            msg = bag.deserialize(m)
+        for m, msg in bag.decoded(list(_FIELDS)):
             if accept is not None and not accept(m.topic, msg):
                 continue
             if not _well_formed(m.topic, msg):
@@ -161,11 +177,9 @@ def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: b
             elif seen != vals:
                 raise BagError(f'{path}: {m.topic} has two different messages stamped {ns} ns '
                                f'({seen} vs {vals}): two runs in one bag?')
-    stamps = sorted(per_topic[T.MASTER_STATE])
+        counts['undecodable'] = dict(bag.undecodable)
     if ts is None:
-        if len(stamps) < 2:
-            raise BagError(f'{path}: fewer than two master states; nothing to analyse')
-        ts = (stamps[1] - stamps[0]) / 1e9
+        ts = _period(sorted(ns for ns in per_topic[T.MASTER_STATE] if ns >= 0), path)
     ts_ns = period_ns(ts)
 
     def series(topic: str, count: int) -> np.ndarray:
@@ -185,10 +199,15 @@ def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: b
         return k
 
     n_states = min(contiguous(T.MASTER_STATE), contiguous(T.SLAVE_STATE))
+    on_grid = {t: {ns // ts_ns for ns in per_topic[t] if ns % ts_ns == 0} for t in _FIELDS if t in present}
+    plants = [T.MASTER_STATE, T.SLAVE_STATE]
+    answers = [t for t in on_grid if t not in plants]
+    counts['coverage'] = coverage(on_grid, plants, answers, 0, steps, hold).as_dict()  # if nothing reads
     if n_states < 2:
         raise BagError(f'{path}: the plants\' states do not start at t = 0 with period {ts} s')
     answered = [contiguous(t) for t in (T.MASTER_FORCE, T.SLAVE_FORCE, T.MASTER_COMMAND, T.SLAVE_COMMAND)]
     n = n_states - 1 if hold else min([n_states - 1] + answered)
+    counts['coverage'] = coverage(on_grid, plants, answers, n, steps, hold).as_dict()
     if n < 1 or (hold and not all(per_topic[t] for t in (T.MASTER_COMMAND, T.SLAVE_COMMAND))):
         raise BagError(f'{path}: no step was answered (no forces or commands recorded)')
     cols: dict[str, np.ndarray] = {}

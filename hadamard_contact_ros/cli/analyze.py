@@ -5,16 +5,22 @@
 The report is chosen from the bag's topics (bilateral: ``/master/joint_states``; paddle foot:
 ``/foot/joint_states``). ``--compare`` overlays other runs of the same kind; ``--csv`` writes every topic
 as a table ``DIR/csv/<topic>.csv`` (one row per message, header stamp and flattened numeric fields).
-A missing, truncated or foreign bag gives one error line and exit status 1.
+A missing, truncated or foreign bag gives one error line and exit status 1. A bag that misses loop
+messages, or holds messages that do not decode, is analysed on what it holds and says so: a warning line
+on stderr per finding, and ``complete``, the steps covered, the steps missing per topic and the
+undecodable messages per topic in ``metrics.json``. The timing of the run (lockstep or free-running,
+which decides what complete means) is read from the ``params.yaml`` beside the bag (lockstep without one).
 """
 
 from __future__ import annotations
 
 import csv
+import json
 import sys
 from pathlib import Path
 from typing import Any
 
+from hadamard_contact_ros.lockstep.coverage import metrics_fields, run_timing, warnings
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.bag.reader import open_bag
 from hadamard_contact_ros.experiment.cli_args import Parser, out_problem, usage_error
@@ -47,12 +53,13 @@ def _flatten(prefix: str, value: Any, out: dict[str, Any]) -> None:
 
 
 def export_csv(path: Path, out: Path) -> list[Path]:
-    """One CSV per topic with the bag time and every field of each message."""
+    """One CSV per topic with the bag time and every field of each message (those that do not decode
+    are left out, as in the metrics)."""
     rows: dict[str, list[dict[str, Any]]] = {}
     with open_bag(path) as bag:
-        for m in bag.messages():
+        for m, msg in bag.decoded():
             flat: dict[str, Any] = {'bag_time_ns': m.timestamp_ns}
-            _flatten('', bag.deserialize(m), flat)
+            _flatten('', msg, flat)
             rows.setdefault(m.topic, []).append(flat)
     written = []
     (out / 'csv').mkdir(parents=True, exist_ok=True)
@@ -71,8 +78,9 @@ def analyze_bilateral(bag: Path, out: Path, label: str, compare: list[Path]) -> 
     from hadamard_contact_ros.bilateral.bag_io import run_from_bag
     from hadamard_contact_ros.bilateral.report import report_comparison, report_run
 
-    run = run_from_bag(bag)
-    metrics = report_run(run, out, label, extra={'source': str(bag)})
+    seen: dict[str, Any] = {}
+    run = run_from_bag(bag, report=seen, hold=run_timing(bag, 'master_plant') == 'free_running')
+    metrics = report_run(run, out, label, extra={'source': str(bag), **metrics_fields(seen)})
     if compare:
         runs, allm = {label: run}, {label: metrics}
         for i, other in enumerate(compare):
@@ -112,6 +120,8 @@ def main(argv: list[str] | None = None) -> None:
     except BagError as e:
         print(f'analyze: {e}', file=sys.stderr)
         sys.exit(1)
+    for line in warnings(json.loads((out / 'metrics.json').read_text())):  # what the report says of the bag
+        print(f'analyze: warning: {line}', file=sys.stderr)
     shown = {k: v for k, v in metrics.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
     print(f'analyze: {kind} run {label!r} -> {out}')
     for k, v in list(shown.items())[:20]:

@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +30,7 @@ from hadamard_contact_ros.bilateral.bag_io import run_from_bag
 from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, NODES, load_config, parse_overrides
 from hadamard_contact_ros.bilateral.offline import check_steps, run_offline
 from hadamard_contact_ros.bilateral.report import report_comparison, report_run
-from hadamard_contact_ros.experiment import runner, sides
+from hadamard_contact_ros.experiment import runner, sides, verdict
 from hadamard_contact_ros.experiment.cli_args import (
     Parser,
     add_common_args,
@@ -183,16 +182,14 @@ def _run(a: argparse.Namespace) -> int | None:
             print(f'bilateral: master side: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} '
                   f'steps/s; the slave side records the bag; wrote {where}', flush=True)
             return 0
-        seen: dict[str, int] = {}
-        run = run_from_bag(where / 'bag', hold=a.timing == 'free_running', conflicts='first', report=seen)
-        if seen['malformed'] or seen['conflicts']:
-            print(f'bilateral: warning: the bag holds {seen["malformed"]} malformed messages (left out) and '
-                  f'{seen["conflicts"]} that contradict an earlier one for the same step (the first kept): '
-                  f'something else published on the graph\'s topics', file=sys.stderr, flush=True)
         cfg = load_config(a.config, parse_overrides(sets))
+        run, seen = verdict.read_run('bilateral', where, lambda rep: run_from_bag(
+            where / 'bag', cfg.master.ts, hold=a.timing == 'free_running', conflicts='first', report=rep,
+            steps=summary['steps']))
         m = report_run(run, where, name, cfg.wall.position if cfg.wall.enabled else None,
                        {'source': 'graph', 'steps_per_second': summary['steps_per_second'],
-                        'real_time_factor': summary['real_time_factor']})
+                        'real_time_factor': summary['real_time_factor'], **verdict.metrics_fields(seen)})
+        verdict.check(where, seen)
         runs[name], metrics[name] = run, m
         print(f'bilateral: {name}: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} steps/s '
               f'(real-time factor {summary["real_time_factor"]:.2f}); bag {where / "bag"}', flush=True)
