@@ -23,9 +23,12 @@ from hadamard_contact_ros.ros.runtime import main_of
 class EnvironmentNode(ResponderNode):
     def __init__(self, node_name: str = 'environment') -> None:
         super().__init__(node_name)
+
+    def configure(self) -> None:
+        super().configure()
         self.params = DeclaredParams(self, WallParams)
         ts = self.params.value.ts
-        self.pub = self.create_publisher(WrenchStamped, topics.SLAVE_FORCE, qos.LOOP)
+        self.pub = self.create_lifecycle_publisher(WrenchStamped, topics.SLAVE_FORCE, qos.LOOP)
         self.writer = WrenchWriter(topics.SLAVE_FRAME, int(round(ts * 1e9)))
         inputs = {'slave': Input(topics.SLAVE_STATE, JointState,
                                  lambda m: read_joint_state(m, (topics.SLAVE_JOINT,), 'pv'))}

@@ -23,9 +23,12 @@ from hadamard_contact_ros.ros.runtime import main_of
 class OperatorNode(ResponderNode):
     def __init__(self, node_name: str = 'operator') -> None:
         super().__init__(node_name)
+
+    def configure(self) -> None:
+        super().configure()
         self.params = DeclaredParams(self, OperatorParams)
         ts = self.params.value.ts
-        self.pub = self.create_publisher(WrenchStamped, topics.MASTER_FORCE, qos.LOOP)
+        self.pub = self.create_lifecycle_publisher(WrenchStamped, topics.MASTER_FORCE, qos.LOOP)
         self.writer = WrenchWriter(topics.MASTER_FRAME, int(round(ts * 1e9)))
         self.ts = ts
         inputs = {'master': Input(topics.MASTER_STATE, JointState,

@@ -50,6 +50,9 @@ class PaddleFootPlantNode(SteppedPlantNode):
     def __init__(self, node_name: str = 'paddle_foot_plant') -> None:
         inputs = {'command': Input(T.COMMAND, JointState, parse_command, safe=ZERO_COMMAND)}
         super().__init__(node_name, inputs=inputs, state_topic=T.JOINT_STATES)
+
+    def configure(self) -> None:
+        super().configure()
         self.plant_p = DeclaredParams(self, FootPlantParams, prefix='plant.').value
         self.ground_p = DeclaredParams(self, GroundParams, prefix='ground.').value
         self.terrain_p = DeclaredParams(self, TerrainParams, prefix='terrain.').value
@@ -66,9 +69,9 @@ class PaddleFootPlantNode(SteppedPlantNode):
         plan0 = self.pattern.at(0.0)
         self.states: list[FootState] = [self.feet[f].rest_state(plan0.feet[f].load) for f in (0, 1)]
         self._measured: tuple[int, list[FootMeasurement]] | None = None
-        self.pub_state = self.create_publisher(JointState, T.JOINT_STATES, qos.LOOP)
-        self.pub_gaps = self.create_publisher(JointState, T.CORNER_GAPS, qos.LOOP)
-        self.pub_forces = self.create_publisher(JointState, T.CORNER_FORCES, qos.LOOP)
+        self.pub_state = self.create_lifecycle_publisher(JointState, T.JOINT_STATES, qos.LOOP)
+        self.pub_gaps = self.create_lifecycle_publisher(JointState, T.CORNER_GAPS, qos.LOOP)
+        self.pub_forces = self.create_lifecycle_publisher(JointState, T.CORNER_FORCES, qos.LOOP)
         self.w_state = JointStateWriter(T.JOINTS, self.ts_ns, T.FRAME)
         self.w_corners = JointStateWriter(T.CORNERS, self.ts_ns, T.FRAME)
         self.pub_params = self.create_publisher(String, T.PARAMETERS, qos.LATCHED)

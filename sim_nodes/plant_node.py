@@ -37,13 +37,17 @@ class PlantNode(SteppedPlantNode):
             'external_force': Input(force_topic, WrenchStamped, read_force_x),
         }
         super().__init__(node_name or f'{side}_plant', inputs=inputs, state_topic=state_topic)
+        self.joint = joint
+
+    def configure(self) -> None:
+        super().configure()
         self.params = DeclaredParams(self, PlantParams)
         p = self.params.value
         self.set_time_grid(p.ts, p.steps)
         self.model = model_of(p)
         self.x, self.v, self.applied = p.initial_position, p.initial_velocity, 0.0
-        self.pub = self.create_publisher(JointState, state_topic, qos.LOOP)
-        self.writer = JointStateWriter((joint,), self.ts_ns)
+        self.pub = self.create_lifecycle_publisher(JointState, self.state_topic, qos.LOOP)
+        self.writer = JointStateWriter((self.joint,), self.ts_ns)
 
     def publish_state(self, k: int) -> None:
         self.pub.publish(self.writer.fill(k, (self.x,), (self.v,), (self.applied,)))

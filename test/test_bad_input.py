@@ -64,6 +64,9 @@ def nodes():
                 'environment': EnvironmentNode(), 'bilateral_controller': BilateralControllerNode()}
     finally:
         rn.Node.__init__ = orig_init
+    for n in made.values():  # managed nodes: configure and activate them as a runner would
+        n.trigger_configure()
+        n.trigger_activate()
     for name in ('master_plant', 'slave_plant'):
         n = made[name]
         n._ready_to_start = lambda: []

@@ -97,12 +97,13 @@ def test_free_running_watchdog_zeroes_both_feet_and_resumes(tmp_path):
     """Free-running (plant and controller on their own timers, a quarter of real time), the controller is
     paused (SIGSTOP) mid-walk: after command_timeout (0.05 s of simulated time) the plant applies zero effort
     to both feet and logs it once, keeps walking the path, and takes the commands again when the
-    controller continues (SIGCONT); the walk ends with exit 0, and its bag reads with the hole in it."""
+    controller continues (SIGCONT); the walk ends with exit 0 (``--allow-faults``: the run is kept, marked
+    ``valid: false`` with the watchdog named in metrics.json), and its bag reads with the hole in it."""
     out = tmp_path / 'free'
     plant_log = out / 'logs' / 'paddle_foot_plant.log'
     p = start_experiment(RUNNER, '--icem', 'true', '--steps', '2', '--real-time-factor', '0.25', '--no-figures',
                          '--out', str(out), '--set', 'paddle_foot_plant.timing=free_running',
-                         '--set', 'icem_controller.timing=free_running')
+                         '--set', 'icem_controller.timing=free_running', '--allow-faults')
 
     def pause(client, pids):
         trip = wait_for(lambda: client.spin(0.05) or TRIP.search(read_text(plant_log)), 60, 'the watchdog to trip',
@@ -115,6 +116,10 @@ def test_free_running_watchdog_zeroes_both_feet_and_resumes(tmp_path):
     stdout, stderr, pids = signal_mid_run(p, out, 'icem_controller', signal.SIGSTOP, after_step=300,
                                           plants=FOOT_PLANTS, then=pause)
     assert p.returncode == 0, stdout + stderr
+    assert 'warning: invalid run kept (--allow-faults)' in stderr, stderr
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert metrics['valid'] is False
+    assert any(r.startswith('paddle_foot_plant: watchdog_steps=') for r in metrics['reasons']), metrics['reasons']
     log = read_text(plant_log)
     trips = re.findall(r'watchdog: no /foot/effort_command for ([\d.]+) s .* at step (\d+); applying '
                        r'\(0\.0, 0\.0, 0\.0, 0\.0, 0\.0, 0\.0\) \(the safe state\)', log)

@@ -68,9 +68,10 @@ def test_every_executable_refuses_a_bad_startup_parameter():
 
         def run(item):
             exe, (name, value) = item
+            # (autostart: the managed nodes configure at once, as when started by hand)
             return exe, name, subprocess.run([str(Path(sys.executable).parent / exe), '--ros-args', '-p',
-                                              f'{name}:={value}'], capture_output=True, text=True, env=env,
-                                             timeout=60, cwd=REPO)
+                                              f'{name}:={value}', '-p', 'autostart:=true'], capture_output=True,
+                                             text=True, env=env, timeout=60, cwd=REPO)
 
         with ThreadPoolExecutor(4) as pool:
             results = list(pool.map(run, BAD_STARTUP.items()))
@@ -271,7 +272,9 @@ def _raw_states(bag_path, topic):
 
 def test_free_running_watchdog_zeroes_the_actuators_and_resumes(tmp_path):
     """Free-running, the controller is paused (SIGSTOP) for a while: after command_timeout the plants apply
-    zero force (logged), and when it continues (SIGCONT) the commands are taken again and tracking recovers."""
+    zero force (logged), and when it continues (SIGCONT) the commands are taken again and tracking recovers.
+    The run is invalid, and says so: exit 1, ``FAILED`` naming the plant and the watchdog counter, and
+    ``valid: false`` with the reasons in metrics.json (the bag and the metrics are written all the same)."""
     out = tmp_path / 'free'
     # 3 s simulated at a quarter of real time: the pause comes early, and the run goes on long enough after
     # it for the tracking to settle again even when timers slip on a busy machine.
@@ -292,7 +295,10 @@ def test_free_running_watchdog_zeroes_the_actuators_and_resumes(tmp_path):
         if pids:
             signal_pid(pids['bilateral_controller'], signal.SIGCONT)
         stop_runner(p)
-    assert p.returncode == 0, stdout + stderr
+    assert p.returncode == 1, stdout + stderr
+    assert re.search(r'bilateral: FAILED: invalid run: .*master_plant: watchdog_steps=\d+', stderr), stderr
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert metrics['valid'] is False and any('master_plant: watchdog_steps=' in r for r in metrics['reasons'])
     for plant, topic in (('master_plant', T.MASTER_COMMAND), ('slave_plant', T.SLAVE_COMMAND)):
         log = read_text(out / 'logs' / f'{plant}.log')
         assert f'watchdog: no {topic}' in log and 'applying 0.0 (the safe state)' in log, plant

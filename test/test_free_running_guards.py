@@ -60,6 +60,9 @@ def _nodes_on_fake_clock(monkeypatch, ros_args, make: Callable[[], tuple] = _bil
     monkeypatch.setattr(rn.Node, '__init__', init_in_ctx)
     nodes = make()
     monkeypatch.setattr(rn.Node, '__init__', orig_init)
+    for node in nodes:  # managed nodes: configure and activate them as a runner would
+        node.trigger_configure()
+        node.trigger_activate()
     plant = nodes[0]
     plant._ready_to_start = lambda: []
     plant._start_gate()

@@ -165,6 +165,9 @@ def foot_nodes():
         made = {'plant': PaddleFootPlantNode(), 'controller': IcemControllerNode()}
     finally:
         rn.Node.__init__ = orig_init
+    for n in made.values():  # managed nodes: configure and activate them as a runner would
+        n.trigger_configure()
+        n.trigger_activate()
     made['plant']._ready_to_start = lambda: []
     made['plant']._start_gate()
     yield made

@@ -47,7 +47,7 @@ def test_player_drives_a_fresh_controller_to_the_recorded_commands(tmp_path, dom
     recorded = _commands(tmp_path / 'data' / 'bag')
     assert len(recorded[T.MASTER_COMMAND]) == 100
     ctrl = Proc([PY, '-m', 'hadamard_contact_ros.nodes.bilateral_controller', '--ros-args', '--params-file',
-                 str(tmp_path / 'data' / 'params.yaml')], ros_env(domain))
+                 str(tmp_path / 'data' / 'params.yaml'), '-p', 'autostart:=true'], ros_env(domain))
     rec = recorder(tmp_path, 'replay', domain, f"topics:=['{T.MASTER_COMMAND}', '{T.SLAVE_COMMAND}']",
                    f"wait_for_topics:=['{T.MASTER_COMMAND}', '{T.SLAVE_COMMAND}']")
     play = None

@@ -3,13 +3,20 @@
     python -m hadamard_contact_ros.experiment.bilateral [--controller modal[,position_symmetric,...]]
         [--out DIR] [--duration SEC] [--storage mcap|sqlite3] [--offline] [--all-in-one]
         [--executor events|single] [--timing lockstep|free_running] [--real-time-factor R]
-        [--config FILE] [--set NODE.PARAM=VALUE ...] [--timeout SEC]
+        [--config FILE] [--set NODE.PARAM=VALUE ...] [--timeout SEC] [--start-timeout SEC]
+        [--allow-faults] [--max-stale-share F]
 
-Per controller: a domain of its own; ``bag_recorder`` first, then ``bilateral_controller``, ``operator``
-and ``environment``, then the plants (which wait for their subscribers and inputs before step 0). When
-both plants have published their last state and exited 0, the answering nodes get SIGINT, then the
-recorder, so it drains and closes the bag. Any node exiting non-zero (or early), or no finish within
-``--timeout``, stops the run: exit 1 with the node named; the bag recorded so far is kept.
+Per controller: a domain of its own; ``bag_recorder`` and every node start, and the managed start
+(:mod:`hadamard_contact_ros.experiment.runner`) configures ``bilateral_controller``, ``operator``,
+``environment`` and the plants, waits for the recorder and the plants' connections, activates the
+answering nodes, then both plants for one common ``start_time``. When both plants have published their
+last state and exited 0, the answering nodes get SIGINT, then the recorder, so it drains and closes the
+bag. Any node failing a transition or not reaching it in ``--start-timeout``, exiting non-zero (or early),
+or no finish within ``--timeout``, stops the run: exit 1 with the node named; the bag recorded so far is
+kept. A run whose plants' watchdog zeroed a command, or that ran more than ``--max-stale-share`` of its
+steps on stale input, is invalid (:mod:`hadamard_contact_ros.experiment.validity`): exit 1, ``FAILED``
+naming the plant and the counter, unless ``--allow-faults``; ``metrics.json`` and ``run.json`` carry
+``valid`` and ``reasons``.
 Outputs: ``DIR/bag``, ``DIR/metrics.json``, ``DIR/figures/*.png``, ``DIR/logs/*.log``, ``DIR/run.json``.
 """
 
@@ -74,7 +81,8 @@ def graph_specs(params_file: Path, all_in_one: bool, executor: str) -> list[Node
 
 
 def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage: str, all_in_one: bool,
-              executor: str, timeout: float) -> dict[str, Any]:
+              executor: str, timeout: float, start_timeout: float = runner.START_TIMEOUT,
+              max_stale_share: float = runner.MAX_STALE_SHARE) -> dict[str, Any]:
     """One run of the graph; returns the run summary (raises :class:`ExperimentError`)."""
     sets = sets + [f'bilateral_controller.controller={controller}']
     cfg = load_config(config, parse_overrides(sets))
@@ -83,16 +91,24 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
     if bag.exists():
         raise ExperimentError(f'{bag} exists already; choose another --out')
     params_file = out / 'params.yaml'
-    params_file.write_text(yaml.safe_dump(effective_params(config, sets), sort_keys=False))
+    params = effective_params(config, sets)
+    params_file.write_text(yaml.safe_dump(params, sort_keys=False))
+    plant = params['master_plant']['ros__parameters']
+    free = plant.get('timing') == 'free_running'
+    period = cfg.master.ts / (plant.get('real_time_factor') or 1.0)
     specs = graph_specs(params_file, all_in_one, executor)
     answering = [s for s in specs if s.name not in PLANTS and not all_in_one]
     finishing = [s for s in specs if s.name in PLANTS or all_in_one]
-    ran = runner.run_processes(runner.Graph(recorder_spec(bag, storage), answering, finishing), out, timeout)
+    graph = runner.Graph(recorder_spec(bag, storage), answering, finishing, responders=list(RESPONDERS),
+                         plants=list(PLANTS))
+    ran = runner.run_processes(graph, out, timeout, start_timeout)
     loop = ran['loop_wall_time_s']
     return {'controller': controller, 'domain_id': ran['domain_id'], 'steps': cfg.steps,
             'loop_wall_time_s': loop, 'total_wall_time_s': ran['total_wall_time_s'],
             **runner.rates(ran, cfg.steps, cfg.master.ts),
-            'all_in_one': all_in_one, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
+            **runner.validity_of(ran, PLANTS, period, free, max_stale_share),
+            'counters': ran['counters'], 'all_in_one': all_in_one, 'executor': executor, 'storage': storage,
+            'commands': ran['commands']}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -111,6 +127,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--config', type=Path, default=DEFAULT_CONFIG)
     ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE')
     ap.add_argument('--timeout', type=float, default=600.0, help='wall seconds allowed per run')
+    runner.add_start_options(ap)
     a = ap.parse_args(argv)
     runner.cli_main('bilateral', lambda: _run(a))
 
@@ -137,7 +154,8 @@ def _run(a: argparse.Namespace) -> int | None:
     for name in a.controller:
         where = out if len(a.controller) == 1 else out / name
         print(f'bilateral: running {name} graph -> {where}', flush=True)
-        summary = run_graph(a.config, name, sets, where, a.storage, a.all_in_one, a.executor, a.timeout)
+        summary = run_graph(a.config, name, sets, where, a.storage, a.all_in_one, a.executor, a.timeout,
+                            a.start_timeout, a.max_stale_share)
         (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
         seen: dict[str, int] = {}
         run = run_from_bag(where / 'bag', hold=a.timing == 'free_running', conflicts='first', report=seen)
@@ -148,7 +166,9 @@ def _run(a: argparse.Namespace) -> int | None:
         cfg = load_config(a.config, parse_overrides(sets))
         m = report_run(run, where, name, cfg.wall.position if cfg.wall.enabled else None,
                        {'source': 'graph', 'steps_per_second': summary['steps_per_second'],
-                        'real_time_factor': summary['real_time_factor']})
+                        'real_time_factor': summary['real_time_factor'], 'valid': summary['valid'],
+                        'reasons': summary['reasons']})
+        runner.check_valid(summary, a.allow_faults, 'bilateral')
         runs[name], metrics[name] = run, m
         print(f'bilateral: {name}: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} steps/s '
               f'(real-time factor {summary["real_time_factor"]:.2f}); bag {where / "bag"}', flush=True)

@@ -4,13 +4,17 @@
         [--terrain flat|height_error|slope_lateral|slope_longitudinal|bump|random] [--steps N] [--seed S]
         [--out DIR] [--storage mcap|sqlite3] [--offline] [--all-in-one] [--executor events|single]
         [--real-time-factor R] [--config FILE] [--set [NODE.]GROUP.NAME=VALUE ...] [--timeout SEC]
+        [--start-timeout SEC] [--allow-faults] [--max-stale-share F]
 
 Per run (``--icem both``: the baseline into ``DIR/baseline`` and ICEM into ``DIR/icem``): a ROS domain of
-its own, ``bag_recorder`` first, then ``icem_controller``, then ``paddle_foot_plant`` (which waits for its
-subscribers and its command's publisher before step 0); when the plant has published the last state of the
-walk and exited 0, the controller gets SIGINT, then the recorder, so it drains and closes the bag
-(:mod:`hadamard_contact_ros.experiment.runner`). Any node exiting non-zero (or early), or no finish within
-``--timeout``, stops the run: exit 1 naming the node; the bag recorded so far is kept.
+its own, ``bag_recorder``, ``icem_controller`` and ``paddle_foot_plant`` start; the managed start configures
+both nodes, waits for the recorder and the plant's connections, activates the controller, then the plant
+(:mod:`hadamard_contact_ros.experiment.runner`); when the plant has published the last state of the walk
+and exited 0, the controller gets SIGINT, then the recorder, so it drains and closes the bag. Any node
+failing a transition (or not reaching it in ``--start-timeout``), exiting non-zero (or early), or no finish
+within ``--timeout``, stops the run: exit 1 naming the node; the bag recorded so far is kept. A run whose
+watchdog zeroed the command or that ran more than ``--max-stale-share`` of its steps on stale input is
+invalid: exit 1 naming the counter unless ``--allow-faults`` (``valid``/``reasons`` in metrics.json).
 
 Outputs: ``DIR/params.yaml`` (the effective params file every node was given), ``DIR/bag``,
 ``DIR/metrics.json``, ``DIR/figures/walk_<icem|baseline>.png`` (Fig. 6) and ``modes_<...>.png`` (Figs. 7/8),
@@ -90,14 +94,15 @@ def graph_of(params_file: Path, bag: Path, storage: str, all_in_one: bool, execu
     if all_in_one:
         rec = runner.recorder_spec(bag, storage, list(T.TYPES), [])
         return runner.Graph(rec, [], [NodeSpec(ALL_IN_ONE, ALL_IN_ONE, params_file=params_file, pre_args=pre,
-                                               rename=False)])
+                                               rename=False)], responders=[CONTROLLER], plants=[PLANT])
     rec = runner.recorder_spec(bag, storage, list(T.TYPES), list(T.CONTROLLER_TOPICS))
     return runner.Graph(rec, [NodeSpec(CONTROLLER, CONTROLLER, params_file=params_file, pre_args=pre)],
                         [NodeSpec(PLANT, PLANT, params_file=params_file, pre_args=pre)])
 
 
 def run_graph(config: Path, sets: list[str], out: Path, storage: str, all_in_one: bool, executor: str,
-              timeout: float) -> dict[str, Any]:
+              timeout: float, start_timeout: float = runner.START_TIMEOUT,
+              max_stale_share: float = runner.MAX_STALE_SHARE) -> dict[str, Any]:
     """One run of the graph into ``out``; returns the run summary (raises :class:`ExperimentError`)."""
     sections = effective_sections(config, sets)
     cfg = config_of(sections)
@@ -107,13 +112,18 @@ def run_graph(config: Path, sets: list[str], out: Path, storage: str, all_in_one
         raise ExperimentError(f'{bag} exists already; choose another --out')
     params_file = out / 'params.yaml'
     params_file.write_text(yaml.safe_dump(params_document(sections), sort_keys=False))
-    ran = runner.run_processes(graph_of(params_file, bag, storage, all_in_one, executor), out, timeout)
+    ran = runner.run_processes(graph_of(params_file, bag, storage, all_in_one, executor), out, timeout,
+                               start_timeout)
     steps = int(round(WalkingPattern(cfg.walking).duration / cfg.plant.control_period))
+    period = cfg.plant.control_period / (sections[PLANT].get('real_time_factor') or 1.0)  # wall s per step
     loop = ran['loop_wall_time_s']
     return {'icem': cfg.controller.icem, 'terrain': cfg.terrain.terrain, 'domain_id': ran['domain_id'],
             'steps': steps, 'loop_wall_time_s': loop, 'total_wall_time_s': ran['total_wall_time_s'],
             **runner.rates(ran, steps, cfg.plant.control_period),
-            'all_in_one': all_in_one, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
+            **runner.validity_of(ran, [PLANT], period, sections[PLANT].get('timing') == 'free_running',
+                                 max_stale_share),
+            'counters': ran['counters'], 'all_in_one': all_in_one, 'executor': executor, 'storage': storage,
+            'commands': ran['commands']}
 
 
 def summary_line(name: str, s: dict[str, Any]) -> str:
@@ -145,6 +155,7 @@ def parser() -> argparse.ArgumentParser:
                     help='any parameter, e.g. controller.kp=3000 or paddle_foot_plant.stall_timeout=60.0')
     ap.add_argument('--timeout', type=float, default=600.0, help='wall seconds allowed per run')
     ap.add_argument('--no-figures', action='store_true', help='only the bag and metrics.json')
+    runner.add_start_options(ap)
     return ap
 
 
@@ -171,7 +182,8 @@ def _run(a: argparse.Namespace) -> int:
         name = 'icem' if icem else 'baseline'
         where = out if len(modes) == 1 else out / name
         print(f'paddle_foot: running the {name} graph -> {where}', flush=True)
-        summary = run_graph(a.config, sets, where, a.storage, a.all_in_one, a.executor, a.timeout)
+        summary = run_graph(a.config, sets, where, a.storage, a.all_in_one, a.executor, a.timeout,
+                            a.start_timeout, a.max_stale_share)
         (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
         seen: dict[str, int] = {}
         r = result_from_bag(where / 'bag', conflicts='first', report=seen)
@@ -180,8 +192,10 @@ def _run(a: argparse.Namespace) -> int:
                   f'{seen["conflicts"]} that contradict an earlier one for the same step (the first kept): '
                   f'something else published on the graph\'s topics', file=sys.stderr, flush=True)
         m = report_result(r, where, label_of(r), {'source': 'graph', 'steps_per_second': summary['steps_per_second'],
-                                                  'real_time_factor': summary['real_time_factor'], 'bag': seen},
+                                                  'real_time_factor': summary['real_time_factor'], 'bag': seen,
+                                                  'valid': summary['valid'], 'reasons': summary['reasons']},
                           figures=not a.no_figures)
+        runner.check_valid(summary, a.allow_faults, 'paddle_foot')
         results[name], metrics[name] = r, m
         print(f'paddle_foot: {name}: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} steps/s '
               f'(real-time factor {summary["real_time_factor"]:.2f}); bag {where / "bag"}', flush=True)

@@ -1,13 +1,18 @@
 """What every experiment runner shares: one graph run as processes, and the command-line contract.
 
 :func:`run_processes` runs one graph in a ROS domain of its own (:class:`DomainLease`, localhost
-discovery): ``bag_recorder`` first, then the answering nodes (controllers, operator, environment), then,
-once the recorder reports ``recording`` (it is matched to the answering nodes' outputs), the finishing
-nodes (the plants, which wait for their subscribers and inputs before step 0). When every finishing node
-has exited 0, the answering nodes get SIGINT, then the recorder, so it drains and closes the bag. Any node
+discovery) and starts it as managed nodes (:mod:`.lifecycle_client`): every process at once (``bag_recorder``,
+unmanaged, records from its start), then through the nodes' lifecycle services: configure every node;
+wait until the recorder reports ``recording`` (it is matched to the answering nodes' outputs) and every
+plant's inputs have publishers and its state its subscribers (``~/ready``); activate the answering nodes
+(controllers, operator, environment); set one ``start_time`` on the plants, activate them: they take step
+0 at that instant together. A node that fails a transition, or does not reach it within ``start_timeout``,
+stops the run naming the node (and the reason its log gives). When every finishing node (the plants) has
+exited 0, the answering nodes get SIGINT, then the recorder, so it drains and closes the bag. Any node
 exiting non-zero (or early), or no finish within ``timeout``, stops the run: :class:`ExperimentError`
 naming the node and its log; the bag recorded so far is kept. Logs go to ``DIR/logs/<node>.log``,
-``DIR/logs/pids.json`` and ``DIR/logs/domain_id`` (for tools that join the run while it goes).
+``DIR/logs/pids.json`` and ``DIR/logs/domain_id`` (for tools that join the run while it goes); the
+nodes' ``timing {...}`` and ``counters {...}`` lines are returned by node.
 
 :func:`cli_main` is the shell contract of ``experiments/*.sh``: exit 0, 1 with ``FAILED:`` and the node's
 name on stderr, 2 on a bad parameter, 130 when interrupted (every node stopped either way).
@@ -16,6 +21,7 @@ name on stderr, 2 on a bad parameter, 130 when interrupted (every node stopped e
 from __future__ import annotations
 
 import json
+import re
 import signal
 import sys
 import time
@@ -28,10 +34,14 @@ from hadamard_contact_ros.experiment.domain import DomainLease
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.files import write_atomic
 from hadamard_contact_ros.experiment.graph import NodeSpec
+from hadamard_contact_ros.experiment.lifecycle_client import LifecycleClient, managed_start
 from hadamard_contact_ros.experiment.supervisor import Supervisor
+from hadamard_contact_ros.experiment.validity import MAX_STALE_SHARE, judge, start_spread
 from hadamard_contact_ros.params.errors import ParameterError
 
 RECORDER = 'bag_recorder'
+START_TIMEOUT = 60.0
+"""Seconds each step of the managed start may take (configure, connections, activate)."""
 
 
 def recorder_spec(bag: Path, storage: str, topics: Sequence[str], wait_for: Sequence[str]) -> NodeSpec:
@@ -45,28 +55,39 @@ def recorder_spec(bag: Path, storage: str, topics: Sequence[str], wait_for: Sequ
 
 @dataclass
 class Graph:
-    """One run's processes: the recorder, the nodes that answer, the nodes whose exit ends the run."""
+    """One run's processes: the recorder, the nodes that answer, the nodes whose exit ends the run; and the
+    managed (lifecycle) nodes they hold, by ROS node name: ``responders`` and ``plants`` (default: the
+    processes' names, one node each)."""
 
     recorder: NodeSpec
     answering: list[NodeSpec]
     finishing: list[NodeSpec]
+    responders: list[str] | None = None
+    plants: list[str] | None = None
+
+    def managed(self) -> tuple[list[str], list[str]]:
+        return (self.responders if self.responders is not None else [s.name for s in self.answering],
+                self.plants if self.plants is not None else [s.name for s in self.finishing])
 
 
-def run_processes(graph: Graph, out: Path, timeout: float) -> dict[str, Any]:
-    """Run ``graph`` to its end (see the module doc); returns domain, wall times and the command lines."""
+def run_processes(graph: Graph, out: Path, timeout: float, start_timeout: float = START_TIMEOUT
+                  ) -> dict[str, Any]:
+    """Run ``graph`` to its end (see the module doc); returns domain, wall times, the command lines, the
+    plants' timing summaries and every node's fault counters."""
     finishing = tuple(s.name for s in graph.finishing)
+    responders, plants = graph.managed()
     with DomainLease() as lease:
         sup = Supervisor(out / 'logs', lease.env())
         write_atomic(out / 'logs' / 'domain_id', f'{lease.domain_id}\n')
         t_start = time.monotonic()
         try:
             sup.start(RECORDER, graph.recorder.argv())
-            for s in graph.answering:
+            for s in graph.answering + graph.finishing:
                 sup.start(s.name, s.argv())
-            if graph.answering:
-                sup.wait_for_line(RECORDER, 'recording', timeout=60.0)
-            for s in graph.finishing:
-                sup.start(s.name, s.argv())
+            with LifecycleClient(lease.domain_id, check=lambda: _check_alive(sup),
+                                 reason=lambda node: configure_failure(sup, node)) as lc:
+                managed_start(lc, responders, plants, start_timeout,
+                              wait=lambda: sup.wait_for_line(RECORDER, 'recording', timeout=start_timeout))
             t_loop = time.monotonic()
             watch(sup, finishing, timeout)
             t_done = time.monotonic()
@@ -83,9 +104,87 @@ def run_processes(graph: Graph, out: Path, timeout: float) -> dict[str, Any]:
         if bad:
             raise ExperimentError('nodes did not stop cleanly on SIGINT: ' +
                                   ', '.join(f'{n} (exit {c}, log {sup.procs[n].log})' for n, c in bad.items()))
+        logs = [p.log for n, p in sup.procs.items() if n != RECORDER]
         return {'domain_id': lease.domain_id, 'loop_wall_time_s': t_done - t_loop,
                 'total_wall_time_s': t_done - t_start, 'commands': {n: p.argv for n, p in sup.procs.items()},
-                'loop_timing': loop_timing([sup.procs[n].log for n in finishing])}
+                'loop_timing': loop_timing([sup.procs[n].log for n in finishing]),
+                'plant_timing': node_lines(logs, 'timing'), 'counters': node_lines(logs, 'counters')}
+
+
+def _check_alive(sup: Supervisor) -> None:
+    """During the managed start: any node process that has exited ends it, named."""
+    for p in sup.exited():
+        raise ExperimentError(f'node {p.name} exited (code {p.poll()}) during the managed start; log '
+                              f'{p.log}:\n{p.log_tail()}')
+
+
+def configure_failure(sup: Supervisor, node: str) -> str:
+    """The reason a node gave for a failed configure (its ``configure failed: ...`` log line), if any."""
+    marker = f'[{node}]: configure failed: '
+    for p in sup.procs.values():
+        try:
+            text = p.log.read_text(errors='replace')
+        except OSError:
+            continue
+        found = [line.split(marker, 1)[1] for line in text.splitlines() if marker in line]
+        if found:
+            return found[-1].strip()
+    return ''
+
+
+def node_lines(logs: list[Path], key: str) -> dict[str, dict[str, Any]]:
+    """The last ``<key> {json}`` line of each node in ``logs`` (rclpy's ``[level] [time] [node]: ...``
+    format), by node name."""
+    out: dict[str, dict[str, Any]] = {}
+    pattern = re.compile(r'\[([^\]\[]+)\]: ' + re.escape(key) + r' (\{.*\})\s*$')
+    for log in logs:
+        try:
+            lines = log.read_text(errors='replace').splitlines()
+        except OSError:
+            continue
+        for line in lines:
+            m = pattern.search(line)
+            if m:
+                try:
+                    out[m.group(1)] = json.loads(m.group(2))
+                except ValueError:
+                    pass
+    return out
+
+
+def validity_of(ran: dict[str, Any], plants: Sequence[str], period: float, free_running: bool,
+                max_stale_share: float = MAX_STALE_SHARE) -> dict[str, Any]:
+    """``valid``, ``reasons`` (:func:`validity.judge`; ``period``: wall seconds per step) and the plants'
+    start spread of a run."""
+    v = judge(plants, ran.get('counters', {}), ran.get('plant_timing', {}), period, free_running,
+              max_stale_share)
+    spread = start_spread(plants, ran.get('plant_timing', {}))
+    return {**v.as_dict(), 'max_stale_share': max_stale_share,
+            'start_spread_ms': None if spread is None else spread * 1e3}
+
+
+def check_valid(summary: dict[str, Any], allow_faults: bool, prog: str) -> None:
+    """Raise :class:`ExperimentError` (exit 1, ``FAILED:``) for an invalid run unless faults are allowed;
+    then warn on stderr instead."""
+    if summary['valid']:
+        return
+    text = '; '.join(summary['reasons'])
+    if not allow_faults:
+        raise ExperimentError(f'invalid run: {text} (--allow-faults keeps such a run; metrics.json says '
+                              f'valid: false)')
+    print(f'{prog}: warning: invalid run kept (--allow-faults): {text}', file=sys.stderr, flush=True)
+
+
+def add_start_options(ap: Any) -> None:
+    """The managed start's and the validity's command-line options, the same in every experiment script."""
+    ap.add_argument('--start-timeout', type=float, default=START_TIMEOUT,
+                    help='seconds each step of the managed start may take (configure, connect, activate)')
+    ap.add_argument('--allow-faults', action='store_true',
+                    help='keep a run whose watchdog tripped or whose steps ran on stale input (exit 0, '
+                         'valid: false in metrics.json) instead of failing it')
+    ap.add_argument('--max-stale-share', type=float, default=MAX_STALE_SHARE,
+                    help='share of a plant\'s steps that may run on stale input before the run is invalid '
+                         f'(default {MAX_STALE_SHARE:g})')
 
 
 def rates(ran: dict[str, Any], steps: int, ts: float) -> dict[str, Any]:
@@ -101,19 +200,7 @@ def rates(ran: dict[str, Any], steps: int, ts: float) -> dict[str, Any]:
 def loop_timing(logs: list[Path]) -> dict[str, Any] | None:
     """The plants' own timing summary (the ``timing {...}`` line each logs when it finishes): steps/s of
     the loop itself, without start-up and discovery; the slowest plant's if there are several."""
-    found = []
-    for log in logs:
-        try:
-            lines = log.read_text(errors='replace').splitlines()
-        except OSError:
-            continue
-        for line in lines:
-            if ' timing {' in line:
-                try:
-                    found.append(json.loads(line[line.index(' timing {') + 8:]))
-                except ValueError:
-                    pass
-    rated = [t for t in found if t.get('steps_per_s')]
+    rated = [t for t in node_lines(logs, 'timing').values() if t.get('steps_per_s')]
     return min(rated, key=lambda t: t['steps_per_s']) if rated else None
 
 

@@ -29,6 +29,9 @@ class LoopParams:
     command_timeout: float = param(0.05, 'free_running watchdog: when no command has arrived for this long '
                                    '(simulated time: wall time x real_time_factor), apply zero actuator force '
                                    'until a fresh one arrives; 0 = off', unit='s', low=0.0, high=1e6)
+    start_time: float = param(0.0, 'system time (s since the epoch) at which step 0 begins, set before '
+                              'activate so that every plant of a run starts at the same instant; 0 = as soon '
+                              'as active and connected', unit='s', low=0.0, high=1e11)
     start_timeout: float = param(60.0, 'wall time to wait for inputs and subscribers before step 0, '
                                  'and for the inputs of step 0 (exit code 3); 0 = wait forever', unit='s', low=0.0, high=1e6, read_only=True)
 

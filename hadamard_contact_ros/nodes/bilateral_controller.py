@@ -42,13 +42,17 @@ def _state_parser(joint: str):
 class BilateralControllerNode(ResponderNode):
     def __init__(self, node_name: str = 'bilateral_controller') -> None:
         super().__init__(node_name)
+        self.saturated_steps = 0
+
+    def configure(self) -> None:
+        super().configure()
         self.params = DeclaredParams(self, ControllerParams)
         p = self.params.value
         ts_ns = int(round(p.ts * 1e9))
         self.state = ctl.ControllerState()
         self.link = link_of(p)
         self.saturated_steps = 0
-        pub = lambda topic: self.create_publisher(JointState, topic, qos.LOOP)  # noqa: E731
+        pub = lambda topic: self.create_lifecycle_publisher(JointState, topic, qos.LOOP)  # noqa: E731
         self.pub_m, self.pub_s = pub(topics.MASTER_COMMAND), pub(topics.SLAVE_COMMAND)
         self.pub_modes, self.pub_dis, self.pub_ext = (pub(topics.MODES), pub(topics.DISTURBANCE),
                                                       pub(topics.EXTERNAL_ESTIMATE))

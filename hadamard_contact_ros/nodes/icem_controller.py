@@ -59,6 +59,10 @@ def parse_forces(msg: JointState) -> np.ndarray:
 class IcemControllerNode(ResponderNode):
     def __init__(self, node_name: str = 'icem_controller') -> None:
         super().__init__(node_name)
+        self.saturated_steps = 0
+
+    def configure(self) -> None:
+        super().configure()
         self.params = DeclaredParams(self, IcemControllerParams, prefix='controller.')
         self.walking = DeclaredParams(self, WalkingParams, prefix='walking.').value
         refuse_changes(self, ('walking.', 'controller.control_period'),
@@ -72,7 +76,7 @@ class IcemControllerNode(ResponderNode):
         self.cstates: list[ControllerState] | None = None
         self.saturated_steps = 0
         ts_ns = int(round(self.ts * 1e9))
-        pub = lambda topic: self.create_publisher(JointState, topic, qos.LOOP)  # noqa: E731
+        pub = lambda topic: self.create_lifecycle_publisher(JointState, topic, qos.LOOP)  # noqa: E731
         self.pub_cmd, self.pub_modes, self.pub_state = pub(T.COMMAND), pub(T.MODES), pub(T.CONTROLLER_STATE)
         self.pub_sat = pub(T.SATURATION)
         self.w_cmd = JointStateWriter(T.JOINTS, ts_ns, T.FRAME)

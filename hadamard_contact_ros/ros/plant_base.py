@@ -1,5 +1,13 @@
 """The time-keeping side of the loop: a plant node that steps in lockstep or free-running.
 
+A managed node (:mod:`hadamard_contact_ros.ros.managed`): ``configure`` declares the parameters and makes the
+subscriptions, publishers and ``~/ready`` (std_srvs/Trigger: are the inputs and subscribers of the start
+gate there?); ``activate`` starts the gate below and step 0 at ``start_time`` (system clock, s since the
+epoch; the experiment runner sets one instant for every plant before it activates them; 0: at once), or
+resumes; ``deactivate`` is the safe state: the plant stops stepping (no force acts, simulated time stands
+still) and drops the inputs it held, so after a re-activation it applies zero actuator force until fresh
+commands arrive (lockstep: it re-publishes the current state and waits for that step's inputs).
+
 Lockstep (default): publish the state of step ``k``, wait until every input of step ``k`` is in (a
 :class:`StepBarrier`), advance, repeat; after ``N = duration/Ts`` steps publish the last state, and exit 0.
 Before step 0 the plant waits until each input topic has a publisher and its state topic has
@@ -18,7 +26,9 @@ value until a fresh one arrives; the trip and the recovery are logged and counte
 stamp: free-running plants tick on their own timers, so a command's stamp, the step of the state the
 controller answered, is not the receiving plant's step.)
 
-Fault counters go to ``/diagnostics`` at 1 Hz and to the log when the run ends.
+Fault counters go to ``/diagnostics`` at 1 Hz and to the log when the run ends, also as one JSON line
+(``counters {...}``) beside the timing summary (``timing {...}``, with ``start_time`` and the system time of
+step 0, ``first_step_wall``), which the experiment runner reads.
 
 Subclasses give the inputs (name -> topic, type, parser), how to publish the state and how to advance.
 """
@@ -33,18 +43,24 @@ from dataclasses import dataclass
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_srvs.srv import Trigger
 
 from hadamard_contact_ros.lockstep.barrier import Offer, StepBarrier
 from hadamard_contact_ros.lockstep.params import LoopParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.diagnostics import Diagnostics, summary
+from hadamard_contact_ros.ros.managed import ManagedNode
 from hadamard_contact_ros.ros.messages import ClockWriter, Rejected, decoder, step_of
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.throttle import ThrottledLog
 
 EXIT_STALLED = 3
+START_EARLY = 0.02
+"""Seconds before ``start_time`` at which the steady-clock timer wakes the plant, which then waits for it."""
+START_SPIN = 0.004
+"""The last seconds before ``start_time``, waited for by polling the clock rather than sleeping (the wake-up
+from a sleep comes up to a few ms late on a loaded machine)."""
 
 
 @dataclass(frozen=True)
@@ -69,13 +85,11 @@ class Input:
         return read
 
 
-class SteppedPlantNode(Node):
+class SteppedPlantNode(ManagedNode):
     """Base of the plants; see the module doc."""
 
     def __init__(self, node_name: str, inputs: dict[str, Input], state_topic: str) -> None:
         super().__init__(node_name)
-        self.loop = DeclaredParams(self, LoopParams)
-        lp = self.loop.value
         self.ts = 0.0
         self.ts_ns = 0
         self.steps = 0
@@ -83,12 +97,23 @@ class SteppedPlantNode(Node):
         self.state_topic = state_topic
         self.done = False
         self.exit_code = 0
+        self._gate_timer = None
+        self._watch_timer = None
+        self._started = False
+
+    def configure(self) -> None:
+        """Parameters, the ``/clock`` publisher, the input subscriptions, ``~/ready`` and the diagnostics;
+        subclasses then declare their model and call :meth:`set_time_grid`."""
+        self.loop = DeclaredParams(self, LoopParams)
+        lp = self.loop.value
         self.rejects = ThrottledLog(self.get_logger())
-        self.barrier = StepBarrier(inputs)
+        self.barrier = StepBarrier(self.inputs)
         self.late_inputs = 0
         self.late_steps = 0
         self._step_ns = array('q')
         """Wall time (monotonic ns) at which each step was published, for the timing summary at the end."""
+        self._first_wall = 0.0
+        """System time (s since the epoch) at which step 0 was published (the common start of the plants)."""
         self.watchdog_trips = 0
         self.watchdog_steps = 0
         self._tripped: set[str] = set()
@@ -105,20 +130,59 @@ class SteppedPlantNode(Node):
         self._readers = 0
         self._wall0 = 0.0
         self._cpu0 = 0.0
-        self.clock_pub = self.create_publisher(ClockMsg, '/clock', qos.CLOCK) if lp.publish_clock else None
+        self.clock_pub = (self.create_lifecycle_publisher(ClockMsg, '/clock', qos.CLOCK) if lp.publish_clock
+                          else None)
         self._clock_writer: ClockWriter | None = None
-        for name, spec in inputs.items():
-            self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP, raw=True)
-        self._gate_timer = self.create_timer(0.02, self._start_gate, clock=self._steady)
-        self._watch_timer = None
+        for name, spec in self.inputs.items():
+            self.create_subscription(spec.msg_type, spec.topic, self.gated(spec.topic, self._make_cb(name, spec)),
+                                     qos.LOOP, raw=True)
+        self.create_service(Trigger, '~/ready', self._on_ready)
         self.diagnostics = Diagnostics(self, self.counters)
+
+    def activate(self) -> None:
+        """Start (after the start gate, at ``start_time``), or resume after a :meth:`deactivate`."""
+        self.loop.take_pending()  # start_time, set while inactive
+        if self._started:
+            self._resume()
+            return
+        self._t_start = time.monotonic()
+        self._gate_timer = self.create_timer(0.02, self._start_gate, clock=self._steady)
+
+    def deactivate(self) -> None:
+        """The safe state: stop stepping (simulated time stands still, no force acts) and forget the inputs
+        held, so a resumed plant applies the safe value (zero actuator force) until fresh commands arrive."""
+        for t in (self._gate_timer, self._watch_timer):
+            if t is not None:
+                t.cancel()
+        self._latest.clear()
+        self._fresh.clear()
+        self._arrived.clear()
+        self.get_logger().info(f'deactivated at step {self.step}: stepping stopped, held inputs dropped')
+
+    def _resume(self) -> None:
+        if self.done or self._watch_timer is None:
+            return
+        self._last_progress = time.monotonic()
+        self._wall0 = self._last_progress - self.step * self.ts / (self.loop.value.real_time_factor or 1.0)
+        if self.loop.value.timing != 'free_running':
+            self._publish(self.step)
+        self._watch_timer.reset()
+        self.get_logger().info(f'resumed at step {self.step}')
+
+    def _on_ready(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """``~/ready`` (std_srvs/Trigger): success once every input has a publisher and the state its
+        subscribers (what the start gate waits for); else the message says what is missing."""
+        waiting = self._ready_to_start()
+        response.success = not waiting
+        response.message = 'waiting for ' + ', '.join(waiting) if waiting else 'ready'
+        return response
 
     def counters(self) -> dict[str, int]:
         """Fault counters (``/diagnostics`` and the final log line)."""
         return {'step': self.step, 'rejected': self.rejects.counts['rejected'],
                 'future': self.rejects.counts['future'], 'stale': self.rejects.counts['stale'],
                 'late': self.late_inputs, 'watchdog_trips': self.watchdog_trips,
-                'watchdog_steps': self.watchdog_steps}
+                'watchdog_steps': self.watchdog_steps, 'late_steps': self.late_steps}
 
     def set_time_grid(self, ts: float, steps: int) -> None:
         """Subclasses call this once their model parameters are declared (before spinning)."""
@@ -206,13 +270,34 @@ class SteppedPlantNode(Node):
                 self.get_logger().info('waiting to start for ' + ', '.join(waiting))
             return
         self._gate_timer.cancel()
-        self._readers = self.count_subscribers(self.state_topic)
+        delay = lp.start_time - time.time()
+        if delay > START_EARLY:
+            # Wake a little early on the steady clock, then wait for the start instant itself.
+            self._gate_timer = self.create_timer(delay - START_EARLY, self._start_at, clock=self._steady)
+            return
+        self._start()
+
+    def _start_at(self) -> None:
+        self._gate_timer.cancel()
+        start = self.loop.value.start_time
+        if start - time.time() > START_SPIN:
+            time.sleep(start - time.time() - START_SPIN)
+        while time.time() < start:  # the last START_SPIN s: a sleep's wake-up may come a few ms late
+            pass
+        self._start()
+
+    def _start(self) -> None:
+        """Step 0: publish the first state, start the timer of the timing mode."""
+        lp = self.loop.value
         self._started = True
         self._cpu0 = time.process_time()
         self._wall0 = time.monotonic()
         self._last_progress = self._wall0
-        self.get_logger().info(f'starting: {self.steps} steps of {self.ts:g} s ({lp.timing})')
-        self._publish(0)
+        self._first_wall = time.time()
+        self._publish(0)  # first, so that step 0 goes out at the start instant; the bookkeeping follows
+        self._readers = self.count_subscribers(self.state_topic)
+        late = f', {(self._first_wall - lp.start_time) * 1e3:.3f} ms after start_time' if lp.start_time > 0 else ''
+        self.get_logger().info(f'starting: {self.steps} steps of {self.ts:g} s ({lp.timing}){late}')
         if lp.timing == 'free_running':
             rtf = lp.real_time_factor or 1.0
             self._watch_timer = self.create_timer(self.ts / rtf, self._free_tick, clock=self._steady)
@@ -249,6 +334,7 @@ class SteppedPlantNode(Node):
                                f'rejected inputs: {dict(self.rejects.counts) or 0}, late: {self.late_inputs}; '
                                f'fault counters: {summary(self.counters())}')
         self.get_logger().info('timing ' + json.dumps(self.timing_summary()))
+        self.get_logger().info('counters ' + json.dumps(self.counters()))
         if self._watch_timer is not None:
             self._watch_timer.cancel()
         self.done = True
@@ -257,7 +343,8 @@ class SteppedPlantNode(Node):
         """Steps, wall time, steps/s and the wall-clock step period (median/p99/max, ms) so far."""
         t = self._step_ns
         out: dict[str, Any] = {'steps': len(t) - 1, 'late_inputs': self.late_inputs, 'late_steps': self.late_steps,
-                               'cpu_s': time.process_time() - self._cpu0}
+                               'cpu_s': time.process_time() - self._cpu0, 'start_time': self.loop.value.start_time,
+                               'first_step_wall': self._first_wall}
         if len(t) >= 2:
             import numpy as np
             d = np.diff(np.frombuffer(t, dtype=np.int64)) / 1e6

@@ -9,35 +9,46 @@ Bad input is refused before it touches any state (:mod:`hadamard_contact_ros.ros
 names, finiteness, off-grid stamps), and so are stamps outside the run (``>= duration``) or, in lockstep,
 for a step other than the next one once the node has answered (stateless responders are ``sequential``);
 each refusal is counted by reason and logged at most once per second. The counters go to ``/diagnostics``
-at 1 Hz and to the log when the node is stopped.
+at 1 Hz and to the log when the node is stopped (also as one JSON line, ``counters {...}``).
+
+A managed node (:mod:`hadamard_contact_ros.ros.managed`): parameters, publishers (lifecycle publishers for
+the answers) and subscriptions are made in ``configure``; inputs are answered only while active, so an
+inactive responder answers nothing (deactivate: the plants' watchdogs then apply zero force).
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from rclpy.node import Node
 
 from hadamard_contact_ros.lockstep.barrier import Offer, Responder
 from hadamard_contact_ros.lockstep.params import ResponderParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.diagnostics import Diagnostics, summary
+from hadamard_contact_ros.ros.managed import ManagedNode
 from hadamard_contact_ros.ros.messages import Rejected
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.plant_base import Input
 from hadamard_contact_ros.ros.throttle import ThrottledLog
 
 
-class ResponderNode(Node):
+class ResponderNode(ManagedNode):
     """Base of the nodes that answer the plants' steps; see the module doc."""
 
     def __init__(self, node_name: str) -> None:
         super().__init__(node_name)
+        self.late_inputs = 0
+        self.responder: Responder | None = None
+
+    def configure(self) -> None:
+        """The timing parameters; subclasses then declare theirs, create their (lifecycle) publishers and
+        call :meth:`start_responding`."""
         self.timing = DeclaredParams(self, ResponderParams)
         self.rejects = ThrottledLog(self.get_logger())
         self.late_inputs = 0
-        self.responder: Responder | None = None
+        self.responder = None
 
     def start_responding(self, ts: float, inputs: dict[str, Input], compute: Callable[[int, Mapping[str, Any]], Any],
                          publish: Callable[[int, Any], None], *, stateful: bool,
@@ -62,7 +73,8 @@ class ResponderNode(Node):
         self.responder = Responder(inputs, compute, stateful=stateful, cache=tp.answer_cache, last_step=last,
                                    sequential=True)
         for name, spec in inputs.items():
-            self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), qos.LOOP, raw=True)
+            self.create_subscription(spec.msg_type, spec.topic, self.gated(spec.topic, self._make_cb(name, spec)),
+                                     qos.LOOP, raw=True)
         self.diagnostics = Diagnostics(self, self.counters)
 
     def counters(self) -> dict[str, int]:
@@ -73,8 +85,11 @@ class ResponderNode(Node):
                 'late': self.late_inputs}
 
     def close(self) -> None:
-        """Called by the runtime before the process exits: log the fault counters once."""
+        """Called by the runtime before the process exits: log the fault counters once (if configured)."""
+        if self.responder is None:
+            return
         self.get_logger().info(f'fault counters: {summary(self.counters())}')
+        self.get_logger().info('counters ' + json.dumps(self.counters()))
 
     def _make_cb(self, name: str, spec: Input):
         free = self.timing.value.timing == 'free_running'

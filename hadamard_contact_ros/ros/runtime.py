@@ -6,8 +6,11 @@
 * The executor defaults to :class:`rclpy.experimental.EventsExecutor` driven by ``spin_once(timeout_sec)``
   (in this rclpy build it dispatches only that way, never from ``spin()``); ``--executor single`` picks
   :class:`SingleThreadedExecutor`. The environment variable ``HCR_EXECUTOR`` sets the default.
-* A node that raises :class:`ParameterError` while starting ends the process with exit code 2 and one
-  line on stderr naming the parameter and the range.
+* Managed nodes (:mod:`.managed`) start unconfigured and wait for their lifecycle transitions
+  (``~/change_state``, served by this loop's executor like any service); one with ``autostart:=true`` is
+  configured and activated here at once. On the way out each managed node takes the shutdown transition.
+* A node that raises :class:`ParameterError` while starting (an autostarted node whose configure fails)
+  ends the process with exit code 2 and one line on stderr naming the parameter and the range.
 * A node ends the process by setting ``done`` (and ``exit_code``); SIGINT/SIGTERM end it with code 0.
   Before exit, each publisher waits (bounded) until its reliable samples are acknowledged, so a plant's
   last states reach every reader, the recorder included, before the process goes.
@@ -37,6 +40,7 @@ from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from hadamard_contact_ros.params.errors import ParameterError
+from hadamard_contact_ros.ros import managed
 from hadamard_contact_ros.ros.middleware import use_profiles
 
 NodeFactory = Callable[..., Node]
@@ -133,6 +137,9 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
     except Exception:  # noqa: BLE001
         pass
     for n in nodes:
+        if managed.is_managed(n):
+            managed.finalize(n)
+    for n in nodes:
         n.destroy_node()
     rclpy.try_shutdown()
     return code
@@ -166,10 +173,16 @@ def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, pro
     try:
         for f in factories:
             nodes.append(f(opts) if extra is not None else f())
-    except (ParameterError, StartupError) as e:
+        for n in nodes:
+            if managed.is_managed(n) and n.autostart:
+                managed.autostart(n)
+    except (ParameterError, StartupError, managed.StartFailed) as e:
         if isinstance(e, ParameterError):
             print(f'{prog}: parameter error: {e}', file=sys.stderr)
             code = 2
+        elif isinstance(e, managed.StartFailed):
+            print(f'{prog}: {e}', file=sys.stderr)
+            code = 1
         else:
             print(f'{prog}: {e}', file=sys.stderr)
             code = e.exit_code
