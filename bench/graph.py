@@ -72,6 +72,8 @@ def run(mode: str = 'lockstep', duration: float = 3.0, executor: str = 'events',
         key, _, val = item.partition('=')
         node, _, name = key.partition('.')
         eff.setdefault(node, {'ros__parameters': {}})['ros__parameters'][name] = yaml.safe_load(val)
+    for node in (*PLANTS, *B.RESPONDERS):  # managed nodes, started here without the runner: autostart
+        eff.setdefault(node, {'ros__parameters': {}})['ros__parameters']['autostart'] = True
     params_file.write_text(yaml.safe_dump(eff, sort_keys=False))
     sampler = ProcSampler()
     result: dict = {'mode': mode, 'executor': executor, 'duration_s': duration, 'recorder': record,

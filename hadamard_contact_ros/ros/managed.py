@@ -22,7 +22,7 @@ and the one line, as an unmanaged node would.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from lifecycle_msgs.msg import State
@@ -183,16 +183,19 @@ def is_managed(node: Any) -> bool:
     return isinstance(node, ManagedNode)
 
 
-def autostart(node: ManagedNode) -> None:
-    """Configure and activate ``node`` now; a failed configure raises :class:`ParameterError` with its
-    reason (the runtime prints it and exits 2), any other failure :class:`StartFailed`."""
-    if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-        reason = node.configure_error
-        if reason.startswith('parameter error: '):
-            raise ParameterError(reason[len('parameter error: '):])
-        raise StartFailed(f'{node.get_name()}: configure failed: {reason}')
-    if node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
-        raise StartFailed(f'{node.get_name()}: activate failed (see the log)')
+def autostart(nodes: Sequence[ManagedNode]) -> None:
+    """Configure every node, then (all configured) activate every node; a failed configure raises
+    :class:`ParameterError` with its reason (the runtime prints it and exits 2), any other failure
+    :class:`StartFailed`."""
+    for node in nodes:
+        if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            reason = node.configure_error
+            if reason.startswith('parameter error: '):
+                raise ParameterError(reason[len('parameter error: '):])
+            raise StartFailed(f'{node.get_name()}: configure failed: {reason}')
+    for node in nodes:
+        if node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
+            raise StartFailed(f'{node.get_name()}: activate failed (see the log)')
 
 
 def finalize(node: ManagedNode) -> None:

@@ -173,9 +173,7 @@ def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, pro
     try:
         for f in factories:
             nodes.append(f(opts) if extra is not None else f())
-        for n in nodes:
-            if managed.is_managed(n) and n.autostart:
-                managed.autostart(n)
+        managed.autostart([n for n in nodes if managed.is_managed(n) and n.autostart])
     except (ParameterError, StartupError, managed.StartFailed) as e:
         if isinstance(e, ParameterError):
             print(f'{prog}: parameter error: {e}', file=sys.stderr)
