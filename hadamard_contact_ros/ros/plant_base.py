@@ -159,6 +159,11 @@ class SteppedPlantNode(ManagedNode):
         self._arrived.clear()
         self.get_logger().info(f'deactivated at step {self.step}: stepping stopped, held inputs dropped')
 
+    def release(self) -> None:
+        """Cleanup/shutdown: the timers go with the other entities; a new configure starts from step 0."""
+        self._gate_timer = self._watch_timer = None
+        self._started = False
+
     def _resume(self) -> None:
         if self.done or self._watch_timer is None:
             return
