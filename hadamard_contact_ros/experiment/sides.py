@@ -188,6 +188,11 @@ def last_step(bag: Path, topic: str, ts: float) -> int | None:
     return last
 
 
+AUTOSTART = {'autostart': True}
+"""A side's nodes configure and activate themselves: each side starts on its own (its plant waits at the start
+gate for the other side's nodes)."""
+
+
 # -- the run ---------------------------------------------------------------------------------------------
 
 def run_side(side: Side, specs: list[NodeSpec], recorder: NodeSpec, out: Path, timeout: float, steps: int,
@@ -205,14 +210,14 @@ def run_side(side: Side, specs: list[NodeSpec], recorder: NodeSpec, out: Path, t
             rec = NodeSpec(recorder.name, recorder.executable, {
                 **recorder.params, 'wait_for_topics': list(RECORDER_WAITS), 'ready_timeout': side.peer_timeout})
             sup.start(rec.name, rec.argv())
-            sup.start('environment', by_name['environment'].argv())
+            sup.start('environment', by_name['environment'].argv(AUTOSTART))
             _wait_peer(sup, side)
-            sup.start(plant, by_name[plant].argv())
+            sup.start(plant, by_name[plant].argv(AUTOSTART))
             sup.wait_for_line(plant, 'waiting to start', timeout=60.0)
-            sup.start('bilateral_controller', by_name['bilateral_controller'].argv())
+            sup.start('bilateral_controller', by_name['bilateral_controller'].argv(AUTOSTART))
         else:
             for name in NODES['master']:
-                sup.start(name, by_name[name].argv())
+                sup.start(name, by_name[name].argv(AUTOSTART))
         t_loop = time.monotonic()
         runner.watch(sup, (plant,), timeout)
         t_done = time.monotonic()

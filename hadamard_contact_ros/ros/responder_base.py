@@ -9,19 +9,22 @@ Bad input is refused before it touches any state (:mod:`hadamard_contact_ros.ros
 names, finiteness, off-grid stamps), and so are stamps outside the run (``>= duration``) or, in lockstep,
 for a step other than the next one once the node has answered (stateless responders are ``sequential``);
 each refusal is counted by reason and logged at most once per second. The counters go to ``/diagnostics``
-at 1 Hz and to the log when the node is stopped. Every input topic is taken from one publisher
+at 1 Hz and to the log when the node is stopped (also as one JSON line, ``counters {...}``). Every input topic is taken from one publisher
 (:mod:`hadamard_contact_ros.ros.input_guard`; exit code 4 on a foreign one where the run names it).
 
 ``replay`` (lockstep, recorded inputs played back with no plant waiting): each complete step is answered
 in step order; a step that never completes is skipped, counted (``missed_steps``) and named in the log.
+
+A managed node (:mod:`hadamard_contact_ros.ros.managed`): parameters, publishers (lifecycle publishers for
+the answers) and subscriptions are made in ``configure``; inputs are answered only while active, so an
+inactive responder answers nothing (deactivate: the plants' watchdogs then apply zero force).
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Mapping
 from typing import Any
-
-from rclpy.node import Node
 
 from hadamard_contact_ros.lockstep.admission import Pin
 from hadamard_contact_ros.lockstep.barrier import Offer, Responder
@@ -30,23 +33,30 @@ from hadamard_contact_ros.lockstep.params import ResponderParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.diagnostics import Diagnostics, summary
 from hadamard_contact_ros.ros.input_guard import EXIT_FOREIGN, PublisherGuard
+from hadamard_contact_ros.ros.managed import ManagedNode
 from hadamard_contact_ros.ros.messages import Rejected
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.plant_base import Input
 from hadamard_contact_ros.ros.throttle import ThrottledLog
 
 
-class ResponderNode(Node):
+class ResponderNode(ManagedNode):
     """Base of the nodes that answer the plants' steps; see the module doc."""
 
     def __init__(self, node_name: str) -> None:
         super().__init__(node_name)
-        self.timing = DeclaredParams(self, ResponderParams)
-        self.rejects = ThrottledLog(self.get_logger())
         self.late_inputs = 0
         self.responder: Responder | None = None
         self.exit_code = 0
         self.failed = False
+
+    def configure(self) -> None:
+        """The timing parameters; subclasses then declare theirs, create their (lifecycle) publishers and
+        call :meth:`start_responding`."""
+        self.timing = DeclaredParams(self, ResponderParams)
+        self.rejects = ThrottledLog(self.get_logger())
+        self.late_inputs = 0
+        self.responder = None
 
     def start_responding(self, ts: float, inputs: dict[str, Input], compute: Callable[[int, Mapping[str, Any]], Any],
                          publish: Callable[[int, Any], None], *, stateful: bool,
@@ -77,7 +87,8 @@ class ResponderNode(Node):
         # A replay has no plant to re-send what a full reader queue would drop: the reader keeps everything.
         profile = qos.LOOP if not replay else qos.RECORDER
         for name, spec in inputs.items():
-            self.create_subscription(spec.msg_type, spec.topic, self._make_cb(name, spec), profile, raw=True)
+            self.create_subscription(spec.msg_type, spec.topic, self.gated(spec.topic, self._make_cb(name, spec)),
+                                     profile, raw=True)
         self.diagnostics = Diagnostics(self, self.counters)
 
     def counters(self) -> dict[str, int]:
@@ -91,14 +102,17 @@ class ResponderNode(Node):
 
     def close(self) -> None:
         """Called by the runtime before the process exits: answer what a replay still holds, log the fault
-        counters once (and the steps a replay missed)."""
+        counters once (and the steps a replay missed), if configured."""
         r = self.responder
-        if r is not None and r.replay_window is not None:
+        if r is None:
+            return
+        if r.replay_window is not None:
             for step, answer in r.drain(flush=True):
                 self._publish_answer(step, answer)
             self.get_logger().info(f'replay: answered {r.answered} steps (up to step {r.next_step - 1}); '
                                    f'missed {r.gaps.count}: {r.gaps.text()}')
         self.get_logger().info(f'fault counters: {summary(self.counters())}')
+        self.get_logger().info('counters ' + json.dumps(self.counters()))
 
     def _fail(self, text: str) -> None:
         """Stop with :data:`EXIT_FOREIGN` (a foreign publisher on an input the run names)."""
