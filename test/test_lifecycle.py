@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
-from nodes_util import PY, ROOT, Proc, domain, ros_env  # noqa: F401 - fixture
+from nodes_util import PY, ROOT, Proc, ros_env
 
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.experiment.errors import ExperimentError

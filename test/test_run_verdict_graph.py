@@ -57,22 +57,27 @@ def test_a_recorder_that_misses_steps_fails_the_run(tmp_path):
 
 
 def test_garbage_on_loop_topics_is_counted_and_the_run_completes(tmp_path):
-    """A foreign publisher sends bytes that are no CDR on a command and a state topic mid-run: the nodes
-    refuse them, the recorder records them, the runner skips and counts them (a warning line naming
-    topics and counts, and metrics.json) and the run's metrics are whole."""
+    """A foreign publisher sends bytes that are no CDR on a command and a state topic mid-run, in a run whose
+    nodes take each input from the first publisher they hear (``expected_publishers`` cleared; with it set,
+    as by default, the foreign publisher fails the run: test_foreign_publisher.py): the nodes refuse them,
+    the recorder records them, the runner skips and counts them (a warning line naming topics and counts,
+    and metrics.json) and the run's metrics are whole."""
     out = tmp_path / 'run'
-    p = start_experiment(RUNNER, '--duration', '2.0', '--real-time-factor', '1.0', '--out', str(out))
+    p = start_experiment(RUNNER, '--duration', '2.0', '--real-time-factor', '1.0', '--out', str(out),
+                         '--set', '**.expected_publishers=[]')
     client = None
     sent = {T.MASTER_COMMAND: 6, T.SLAVE_STATE: 4}
     try:
         client = DomainClient(domain_of(out, p), 'garbage_publisher')
-        pubs = {t: client.node.create_publisher(JointState, t, qos.LOOP) for t in sent}
         wait_started(out, p)
         wait_for(lambda: client.spin(0.05) or client.step > 300, 120, 'the run to pass step 300', p)
+        pubs = {t: client.node.create_publisher(JointState, t, qos.LOOP) for t in sent}
         for topic, n in sent.items():
             for _ in range(n):
                 pubs[topic].publish(GARBAGE)
         client.spin(0.5)
+        for pub in pubs.values():  # (while it is there, the nodes take nothing on those topics)
+            client.node.destroy_publisher(pub)
         stdout, stderr = p.communicate(timeout=180)
     finally:
         if client is not None:
