@@ -28,8 +28,12 @@ def indices(path: Path) -> dict[str, list[int]]:
     return out
 
 
+N = LOOP.depth
+"""Messages per topic: no more than the publisher's depth, so it holds every one until the recorder has it
+and none may be lost, however loaded the machine (see hadamard_contact_ros.ros.qos)."""
+
 CASES = {
-    'mcap-zstd-split-simtime': (['storage:=mcap', 'compression:=zstd', 'max_bag_size:=150000',
+    'mcap-zstd-split-simtime': (['storage:=mcap', 'compression:=zstd', 'max_bag_size:=20000',
                                       'use_sim_time:=true'], ['--clock']),
     'sqlite3-zstd-split': (['storage:=sqlite3', 'compression:=zstd', 'max_bag_duration:=0.4'], []),
 }
@@ -43,31 +47,31 @@ def test_every_published_message_is_in_the_bag(tmp_path: Path, case: str, domain
                    "wait_for_topics:=['/master/state', '/slave/state']", *params)
     try:
         # The publisher waits for the recorder's subscriptions; the recorder's ready line follows them.
-        pub = subprocess.Popen([PY, PUBLISHER, '--topics', *topics, '--count', '4000', '--rate', '4000',
+        pub = subprocess.Popen([PY, PUBLISHER, '--topics', *topics, '--count', str(N), '--rate', '1000',
                                 *pub_extra], env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True)
         ready = rec.wait_line('recording ')
         assert ready == f'recording 2 topics to {tmp_path / "run"}'
         out, err = pub.communicate(timeout=60)
         assert pub.returncode == 0, err
-        assert 'published 8000' in out.splitlines()[-1]  # Fast DDS may log to stdout before it
+        assert f'published {2 * N}' in out.splitlines()[-1]  # Fast DDS may log to stdout before it
     finally:
         code = rec.stop()
     assert code == 0, rec.err[-10:]
     assert not any('Traceback' in line for line in rec.err), rec.err
-    assert rec.lines[-1] == f'recorded 8000 messages on 2 topics to {tmp_path / "run"} (lost 0)'
+    assert rec.lines[-1] == f'recorded {2 * N} messages on 2 topics to {tmp_path / "run"} (lost 0)'
     got = indices(tmp_path / 'run')
-    assert got == {t: list(range(4000)) for t in topics}
+    assert got == {t: list(range(N)) for t in topics}
     info = bag_info(tmp_path / 'run')
     assert len(info.files) > 1  # split
     topic = info.topics['/master/state']
-    assert topic.msgtype == JS and topic.type_hash == type_hash(JS) and topic.message_count == 4000
+    assert topic.msgtype == JS and topic.type_hash == type_hash(JS) and topic.message_count == N
     offer = topic.offered_qos_profiles[0]
     # what the publisher offers: the loop profile (hadamard_contact_ros.ros.qos.LOOP)
     assert (offer['reliability'], offer['durability']) == ('reliable', 'transient_local')
     if 'use_sim_time:=true' in params:
-        # receipt times on the publisher's sim clock (0 .. 4 s), not the wall clock
-        assert 0 <= info.start_ns <= info.end_ns < 5_000_000_000
+        # receipt times on the publisher's sim clock (0 .. 1 s), not the wall clock
+        assert 0 <= info.start_ns <= info.end_ns < 2_000_000_000
 
 
 def test_sigkill_mid_run_leaves_a_readable_bag(tmp_path: Path, domain: int) -> None:
@@ -168,11 +172,11 @@ def test_sigint_mid_run_closes_a_complete_bag(tmp_path: Path, domain: int) -> No
 
 def test_clock_time_from_cdr_in_both_byte_orders() -> None:
     from hadamard_contact_ros.bag import serialize
-    from hadamard_contact_ros.bag.recorder_node import clock_ns
+    from hadamard_contact_ros.bag.recorder_node import stamp_ns
     data = serialize({'clock': {'sec': 12, 'nanosec': 345_000_000}}, 'rosgraph_msgs/msg/Clock')
-    assert clock_ns(data) == 12_345_000_000
+    assert stamp_ns(data) == 12_345_000_000
     big = b'\x00\x00\x00\x00' + (12).to_bytes(4, 'big') + (345_000_000).to_bytes(4, 'big')
-    assert clock_ns(big) == 12_345_000_000
+    assert stamp_ns(big) == 12_345_000_000
 
 
 def test_recorder_loads_neither_numpy_nor_the_bag_reader() -> None:

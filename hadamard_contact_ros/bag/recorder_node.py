@@ -9,22 +9,33 @@ as parameters: ``bag_recorder --ros-args -p topics:="['/master/state']" -p bag_n
   topic once it has a publisher, with ``raw=True`` (the CDR bytes go to the bag untouched), KEEP_ALL
   history and the reliability/durability the publishers offer. Each topic's type, type hash (from the
   publisher's endpoint info) and offered QoS profiles go into the bag.
-* Timestamps are the node's clock at receipt: sim time with ``use_sim_time``. When ``/clock`` is among the
-  recorded topics, the recorded ticks set that clock (each tick timestamped with its own time), and rclpy's
-  own ``/clock`` subscription (its TimeSource's) is dropped: the same ticks, delivered once instead of twice.
+* Bag time (``bag_time``): ``receipt`` (default, as ``ros2 bag record``) timestamps every message with the
+  node's clock at receipt, sim time with ``use_sim_time``; ``header`` timestamps each message whose first
+  field is a ``std_msgs/Header`` with its header stamp, so a time-ordered replay delivers the messages in
+  the order of their stamps, whatever order they arrived in. A ``/clock`` tick always gets its own time.
+  When ``/clock`` is among the recorded topics, the recorded ticks set the node's clock, and rclpy's own
+  ``/clock`` subscription (its TimeSource's) is dropped: the same ticks, delivered once instead of twice.
 * The bag is flushed every ``flush_period`` s (steady clock): a SIGKILL loses at most that much. SIGINT or
   SIGTERM first takes what is still queued for the recorder, then closes the bag.
 * Ready line: once every topic of ``wait_for_topics`` is subscribed and matched to a publisher (at once
   if the list is empty, after the first discovery pass), it prints ``recording N topics to PATH`` on
   stdout (and touches ``ready_file`` if set). Experiment scripts wait for it before starting the plants.
-* Loss: the middleware's message-lost status of each subscription is polled at every flush and at the
-  end, counted and reported; the final line is
-  ``recorded M messages on N topics to PATH (lost L)``.
+* Loss: the middleware's sample-lost status of each subscription (samples a writer dropped from its
+  keep-last history before this reader had them: see :mod:`hadamard_contact_ros.ros.qos` for when) is
+  polled at every flush and at the end, counted and reported; the final line is
+  ``recorded M messages on N topics to PATH (lost L)``. ``nice`` below 0 keeps other processes' load from
+  starving the recorder (and its middleware threads) past that window.
+* Executor: the package's EventsExecutor, with two private rclpy routes: the periodic sweep
+  (:mod:`hadamard_contact_ros.ros.sweep`) and polled event statuses. The public route, a
+  SingleThreadedExecutor (a level-triggered wait set, no events to miss, event handlers dispatched as
+  waitables), costs the recorder 2.3x the CPU per message (68 against 29 us, ``python -m bench.recorder
+  --only cpu``), which at the bilateral graph's 19 deliveries per step is most of a core.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import struct
 import sys
 import time
@@ -55,10 +66,38 @@ CLOCK_TOPIC = '/clock'
 CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
 
 
-def clock_ns(data: bytes) -> int:
-    """The time of a serialized ``rosgraph_msgs/Clock`` (CDR, either byte order) in nanoseconds."""
+def stamp_ns(data: bytes) -> int:
+    """The time that leads a serialized message (CDR, either byte order) in nanoseconds: a
+    ``rosgraph_msgs/Clock``'s clock, or the stamp of a message whose first field is a ``std_msgs/Header``
+    (a ``builtin_interfaces/Time`` ``sec: int32, nanosec: uint32`` right after the 4-byte encapsulation)."""
     sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
     return sec * 1_000_000_000 + nanosec
+
+
+def set_nice(value: int) -> str | None:
+    """Give every thread of this process the nice value ``value``; the error text if refused, else None.
+
+    Linux keeps a nice value per thread, and the middleware's threads (the shared-memory and UDP receive
+    threads that take samples off the transport) exist before the node reads its parameters, so each task
+    of ``/proc/self/task`` is set; threads started later inherit the value."""
+    try:
+        tids = [int(t) for t in os.listdir('/proc/self/task')]
+    except OSError:
+        tids = [0]
+    for tid in tids:
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, value)
+        except ProcessLookupError:
+            continue  # a thread that ended meanwhile
+        except OSError as e:
+            return f'cannot set nice {value}: {e.strerror}'
+    return None
+
+
+def is_stamped(cls: type) -> bool:
+    """Whether messages of the rclpy class ``cls`` begin with a ``std_msgs/Header``."""
+    fields = iter(cls.get_fields_and_field_types().values())
+    return next(fields, None) == 'std_msgs/Header'
 
 
 @dataclass(frozen=True)
@@ -87,6 +126,12 @@ class RecorderParams:
                                 low=0.01, high=60.0)
     discovery_period: float = param(0.1, 'poll the graph for new topics this often', unit='s', low=0.01,
                                     high=60.0)
+    nice: int = param(0, 'nice value of every thread of the process, the middleware receive threads included '
+                      '(0: as started; below the current value needs CAP_SYS_NICE)', low=-20, high=19,
+                      read_only=True)
+    bag_time: str = param('receipt', 'bag time of a message whose first field is a std_msgs/Header: its '
+                          'receipt time or its header stamp (/clock: always its own time)',
+                          choices=('receipt', 'header'), read_only=True)
 
 
 def add_cli(parser: argparse.ArgumentParser) -> None:
@@ -107,11 +152,13 @@ def add_cli(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--ready-file')
     parser.add_argument('--ready-timeout', type=float, metavar='S')
     parser.add_argument('--flush-period', type=float, metavar='S')
+    parser.add_argument('--bag-time', choices=('receipt', 'header'),
+                        help='bag time of stamped messages (default: receipt)')
 
 
 _CLI_NAMES = ('topics', 'all_topics', 'regex', 'exclude_regex', 'exclude_topics', 'include_hidden_topics',
               'output_dir', 'bag_name', 'storage', 'compression', 'compression_mode', 'max_bag_size',
-              'max_bag_duration', 'wait_for_topics', 'ready_file', 'ready_timeout', 'flush_period')
+              'max_bag_duration', 'wait_for_topics', 'ready_file', 'ready_timeout', 'flush_period', 'bag_time')
 
 
 def _cli_overrides(opts: argparse.Namespace | None) -> list:
@@ -141,6 +188,10 @@ class BagRecorder(Node):
         for t in self.wait_for:
             if not self.filter(t):
                 raise ParameterError(f'wait_for_topics: {t} is not selected for recording; add it to topics')
+        if p.nice:
+            refused = set_nice(p.nice)
+            if refused:
+                self.get_logger().warning(f'{refused}; recording at nice {os.getpriority(os.PRIO_PROCESS, 0)}')
         name = p.bag_name or datetime.now().strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
         self.path = Path(p.output_dir) / name
         try:
@@ -165,6 +216,7 @@ class BagRecorder(Node):
         self._skipped: set[str] = set()
         self._clock = self.get_clock()
         self._sim_time = self._clock.ros_time_is_active
+        self._by_stamp = p.bag_time == 'header'
         self._tick_ns: int | None = None
         """Sim time from the recorded /clock, once it is recorded (None: the node's clock)."""
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -202,13 +254,20 @@ class BagRecorder(Node):
                                        msgdef=ensure_definition(msgtype))
         events = SubscriptionEventCallbacks(message_lost=lambda ev: None)
         is_clock = (name, msgtype) == (CLOCK_TOPIC, CLOCK_TYPE)
-        on_data = self._on_clock if is_clock else self._on_message
+        if is_clock:
+            on_data = self._on_clock
+        elif self._by_stamp and is_stamped(cls):
+            on_data = self._on_stamped
+        else:
+            on_data = self._on_message
         sub = self.create_subscription(cls, name, lambda data, c=conn: on_data(c, data),
                                        request_qos(offers), raw=True, event_callbacks=events)
         # The event statuses (message lost, and rclpy's default incompatible QoS/type handlers) are polled
         # in the flush timer instead of being left to the executor: under a flood the EventsExecutor
         # (rclpy 7.1) kept re-dispatching message_lost with no change and never returned from spin_once,
-        # so the recorder hung on SIGINT.
+        # so the recorder hung on SIGINT. rclpy has no public call that reads a status outside an executor,
+        # hence the private flag in _poll_lost; the public alternative, the SingleThreadedExecutor, costs
+        # 2.3x the CPU per message (module doc).
         for handler in sub.event_handlers:
             self.remove_waitable(handler)
             self._lost_handlers.append((name, handler))
@@ -220,7 +279,11 @@ class BagRecorder(Node):
 
     def _drop_time_source_subscription(self) -> None:
         """With /clock recorded, the recorded ticks drive the clock: rclpy's TimeSource subscription to the
-        same topic would deliver every tick a second time."""
+        same topic would deliver every tick a second time.
+
+        rclpy offers no public way to keep sim time and drop that subscription (switching ``use_sim_time``
+        off would, but then the node reports a parameter it does not follow); its cost, measured with
+        ``python -m bench.recorder --only cpu`` (``events + time source``), is what this saves."""
         source = getattr(self, '_time_source', None)
         sub = getattr(source, '_clock_sub', None)
         if self._tick_ns is not None and sub is not None:
@@ -272,23 +335,43 @@ class BagRecorder(Node):
 
     # -- data --------------------------------------------------------------------------------------------
     def _on_clock(self, conn: Connection, data: bytes) -> None:
-        """A recorded /clock tick: with sim time it sets the node's clock and is stamped with its own time."""
-        if self._sim_time:
+        """A recorded /clock tick, at its own time with sim time or ``bag_time: header`` (else at receipt);
+        with sim time it also sets the node's clock."""
+        if self._sim_time or self._by_stamp:
             try:
-                t = clock_ns(data)
+                t = stamp_ns(data)
             except (struct.error, IndexError):
-                t = None  # not a Clock after all: keep the time we have, record the bytes anyway
-            if t is not None and t >= 0:
-                self._tick_ns = t
-                self._clock.set_ros_time_override(Time(nanoseconds=t, clock_type=self._clock.clock_type))
+                t = -1  # not a Clock after all: keep the time we have, record the bytes anyway
+            if t >= 0:
+                if self._sim_time:
+                    self._tick_ns = t
+                    self._clock.set_ros_time_override(Time(nanoseconds=t, clock_type=self._clock.clock_type))
+                self._write(conn, t, data)
+                return
         self._on_message(conn, data)
 
+    def _on_stamped(self, conn: Connection, data: bytes) -> None:
+        """A message that begins with a std_msgs/Header, recorded at its header stamp (``bag_time: header``);
+        one whose bytes hold no valid stamp (short, negative) gets its receipt time."""
+        try:
+            t = stamp_ns(data)
+        except (struct.error, IndexError):
+            t = -1
+        if t >= 0:
+            self._write(conn, t, data)
+        else:
+            self._on_message(conn, data)
+
     def _on_message(self, conn: Connection, data: bytes) -> None:
+        """A message recorded at its receipt time."""
         # The ROS clock is the system clock unless sim time is active; time_ns() is 40x cheaper than now().
         if not self._sim_time:
             t = time.time_ns()
         else:
             t = self._tick_ns if self._tick_ns is not None else self._clock.now().nanoseconds
+        self._write(conn, t, data)
+
+    def _write(self, conn: Connection, t: int, data: bytes) -> None:
         try:
             self.bag.write(conn, t, data)
         except (BagError, OSError) as e:

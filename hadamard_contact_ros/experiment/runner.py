@@ -40,7 +40,8 @@ def recorder_spec(bag: Path, storage: str, topics: Sequence[str], wait_for: Sequ
     covers their first samples)."""
     return NodeSpec(RECORDER, 'bag_recorder', params={
         'use_sim_time': True, 'output_dir': str(bag.parent), 'bag_name': bag.name, 'storage': storage,
-        'topics': list(topics), 'ready_timeout': 60.0, 'wait_for_topics': list(wait_for)})
+        'topics': list(topics), 'ready_timeout': 60.0, 'wait_for_topics': list(wait_for), 'bag_time': 'header',
+        'nice': -10})
 
 
 @dataclass

@@ -8,8 +8,10 @@
   nackSupressionDuration (default 0): a reliable writer arms a per-reader timer at every sample it sends
   and, with 0, the event thread runs it at once, i.e. one event-thread wake-up per sample and reader (14 per
   step in the bilateral controller, measured). The timer only turns "just sent" samples into ones a NACK may
-  ask for again; at 100 ms it fires at most 10 times a second per reader. Repairs are not delayed in
-  practice: a reader asks for missing samples when it gets a heartbeat, every 3 s.
+  ask for again; at 100 ms it fires at most 10 times a second per reader. A reader asks for missing
+  samples when it gets a heartbeat: with every sample from a writer whose history is full (every
+  transient-local writer of the package, see ros/qos.py), else every 3 s. A repair therefore comes 100 ms
+  or more after the sample was sent, well within the 1 s that a 1000-sample history holds at 1 kHz.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <data_writer profile_name="hadamard_contact_ros_writer" is_default_profile="true">

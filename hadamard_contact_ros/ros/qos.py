@@ -4,6 +4,16 @@ Loop topics are reliable, keep-last with a depth that covers a delay FIFO and th
 transient-local: a reader matched a moment after the first samples (DDS matching runs behind graph
 discovery) still receives them, so a recorder never misses the first steps. The recorder subscribes
 keep-all so that nothing it is offered is dropped on its side. Nothing in the loop depends on ``/clock``.
+
+What a keep-all reader can still lose: a reliable writer keeps a sample for its readers only while it is
+among its last ``depth`` samples. A sample the reader has not acknowledged by then (the reader's process
+did not get the CPU to take it off the shared-memory port, whose 512 slots overflow, or its history was
+full) is gone, and Fast DDS counts it lost at the writer's next heartbeat. So a reader loses nothing
+while it stays less than ``depth / rate`` behind a writer (1 s for 1000 samples at 1 kHz), provided the
+writer asks for repairs well within that: a writer whose history is full (a transient-local one always is,
+after its first ``depth`` samples) sends a heartbeat with every sample; a volatile one removes acknowledged
+samples, stays below full and sends one only every 3 s (Fast DDS's period) or after a socket buffer's
+worth of data, which at 1 kHz is longer than its window.
 """
 
 from __future__ import annotations
@@ -16,10 +26,11 @@ LOOP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LOOP_DEPTH, reliability
                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Every message that flows in the lockstep loop, and the modal diagnostics."""
 
-CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                   durability=DurabilityPolicy.VOLATILE)
-"""Offered reliable, so a recorder (which subscribes with what is offered) keeps every tick; rclpy's own
-time sources subscribe best effort with depth 1, which a reliable publisher serves as well."""
+CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LOOP_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Offered like the loop topics (reliable, depth ``LOOP_DEPTH``, transient-local, for the repair window the
+module doc explains), so a recorder (which subscribes with what is offered) keeps every tick; rclpy's own
+time sources subscribe best effort, volatile, depth 1, which this publisher serves as well."""
 
 RECORDER = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -5,8 +5,10 @@
 It waits until every topic has ``--wait-subscribers`` matched subscriptions, publishes ``--count``
 messages per topic (``velocity[0]`` = index, stamp = index ms, so a receiver can check order and gaps),
 waits until the reliable samples are acknowledged, prints ``published N`` and exits 0. QoS: the loop's
-(reliable, keep-last 1000). With ``--clock`` it is also the sim clock (``/clock`` = stamp). Exit 3 if the
-subscribers do not show up within ``--timeout``.
+(reliable, keep-last 1000). With ``--clock`` it is also the sim clock (``/clock`` = stamp; ``--clock-depth``
+and ``--clock-durability`` override those of :data:`~hadamard_contact_ros.ros.qos.CLOCK`). ``--name`` sets the joint name, so a
+reader can tell two publishers on one topic apart. Exit 3 if the subscribers do not show up within
+``--timeout``.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import time
 
 import rclpy
 from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -32,11 +35,17 @@ def main() -> int:
     ap.add_argument('--wait-on', nargs='*', help='topics whose subscribers to wait for (default: all)')
     ap.add_argument('--timeout', type=float, default=20.0)
     ap.add_argument('--clock', action='store_true', help='publish /clock = index ms before each message')
+    ap.add_argument('--clock-depth', type=int, default=CLOCK.depth, help='history depth of /clock')
+    ap.add_argument('--clock-durability', choices=('volatile', 'transient_local'), help='durability of /clock')
+    ap.add_argument('--name', default='x', help='the joint name of every message')
     a = ap.parse_args()
     rclpy.init()
     node = rclpy.create_node('test_publisher')
     pubs = [node.create_publisher(JointState, t, LOOP) for t in a.topics]
-    clock_pub = node.create_publisher(Clock, '/clock', CLOCK) if a.clock else None
+    durability = DurabilityPolicy[a.clock_durability.upper()] if a.clock_durability else CLOCK.durability
+    clock_qos = QoSProfile(history=CLOCK.history, depth=a.clock_depth, reliability=CLOCK.reliability,
+                           durability=durability)
+    clock_pub = node.create_publisher(Clock, '/clock', clock_qos) if a.clock else None
     end = time.monotonic() + a.timeout
     waited = [p for p, t in zip(pubs, a.topics) if a.wait_on is None or t in a.wait_on]
     while any(p.get_subscription_count() < a.wait_subscribers for p in waited):
@@ -46,7 +55,7 @@ def main() -> int:
         time.sleep(0.01)
     time.sleep(0.2)  # let the other side finish matching too (both ends see the match independently)
     msg = JointState()
-    msg.name = ['x']
+    msg.name = [a.name]
     msg.position = [0.0]
     msg.effort = [0.0]
     period = 1.0 / a.rate if a.rate > 0 else 0.0
@@ -64,7 +73,7 @@ def main() -> int:
         for p in pubs:
             p.publish(msg)
     elapsed = time.time() - t0
-    for p in pubs:
+    for p in pubs + ([clock_pub] if clock_pub is not None else []):
         p.wait_for_all_acked(Duration(seconds=10.0))
     print(f'published {a.count * len(pubs)} in {elapsed:.3f} s', flush=True)
     node.destroy_node()
