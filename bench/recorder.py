@@ -113,8 +113,9 @@ def _session(storage: str, topics: list[str], count: int, rate: float, sample: f
                 cpu = (cpu_seconds(rec.pid) or 0.0) - cpu0
                 code = stop(rec, grace=60.0)
                 tail = log.read_text(errors='replace').strip().splitlines()
-        published = int(pub_out.split()[1])
-        send_s = float(pub_out.split()[3])
+        # 'published N in S s', the last such line (Fast DDS may log to stdout too)
+        last = [ln for ln in pub_out.splitlines() if ln.startswith('published ')][-1].split()
+        published, send_s = int(last[1]), float(last[3])
         counts = _count(out / 'bag')
         recorded = sum(counts.values())
         r = {'storage': storage, 'topics': len(topics), 'published': published, 'recorded': recorded,

@@ -187,3 +187,19 @@ def test_recorder_loads_neither_numpy_nor_the_bag_reader() -> None:
     r = subprocess.run([PY, '-c', code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == '[]'
+
+
+def test_nice_applies_to_every_thread(tmp_path: Path, domain: int) -> None:
+    """``nice`` reaches the middleware's receive threads too, which exist before the node reads it (a
+    value above the current one needs no privilege)."""
+    rec = recorder(tmp_path, 'nice', domain, "topics:=['/a']", 'nice:=7')
+    try:
+        rec.wait_line('recording ')
+        tasks = list(Path(f'/proc/{rec.p.pid}/task').iterdir())
+        names = {t.name: (t / 'comm').read_text().strip() for t in tasks}
+        nice = {t.name: int((t / 'stat').read_text().rsplit(')', 1)[1].split()[16]) for t in tasks}
+    finally:
+        code = rec.stop()
+    assert code == 0, rec.err[-5:]
+    assert any(n.startswith('dds.') for n in names.values()), names
+    assert set(nice.values()) == {7}, {names[t]: v for t, v in nice.items()}

@@ -12,7 +12,8 @@ as parameters: ``bag_recorder --ros-args -p topics:="['/master/state']" -p bag_n
 * Bag time (``bag_time``): ``receipt`` (default, as ``ros2 bag record``) timestamps every message with the
   node's clock at receipt, sim time with ``use_sim_time``; ``header`` timestamps each message whose first
   field is a ``std_msgs/Header`` with its header stamp, so a time-ordered replay delivers the messages in
-  the order of their stamps, whatever order they arrived in. A ``/clock`` tick always gets its own time.
+  the order of their stamps, whatever order they arrived in. A ``/clock`` tick gets its own time with
+  sim time or ``bag_time: header`` (else its receipt time, like every other message).
   When ``/clock`` is among the recorded topics, the recorded ticks set the node's clock, and rclpy's own
   ``/clock`` subscription (its TimeSource's) is dropped: the same ticks, delivered once instead of twice.
 * The bag is flushed every ``flush_period`` s (steady clock): a SIGKILL loses at most that much. SIGINT or
@@ -28,8 +29,8 @@ as parameters: ``bag_recorder --ros-args -p topics:="['/master/state']" -p bag_n
 * Executor: the package's EventsExecutor, with two private rclpy routes: the periodic sweep
   (:mod:`hadamard_contact_ros.ros.sweep`) and polled event statuses. The public route, a
   SingleThreadedExecutor (a level-triggered wait set, no events to miss, event handlers dispatched as
-  waitables), costs the recorder 2.3x the CPU per message (68 against 29 us, ``python -m bench.recorder
-  --only cpu``), which at the bilateral graph's 19 deliveries per step is most of a core.
+  waitables), costs the recorder 1.2 to 2.6 times the CPU per message (median 50 against 27 us over 10
+  runs each, ``python -m bench.recorder --only cpu``); the recorder is the graph's busiest process.
 """
 
 from __future__ import annotations
@@ -267,7 +268,7 @@ class BagRecorder(Node):
         # (rclpy 7.1) kept re-dispatching message_lost with no change and never returned from spin_once,
         # so the recorder hung on SIGINT. rclpy has no public call that reads a status outside an executor,
         # hence the private flag in _poll_lost; the public alternative, the SingleThreadedExecutor, costs
-        # 2.3x the CPU per message (module doc).
+        # more CPU per message (module doc).
         for handler in sub.event_handlers:
             self.remove_waitable(handler)
             self._lost_handlers.append((name, handler))
@@ -282,8 +283,9 @@ class BagRecorder(Node):
         same topic would deliver every tick a second time.
 
         rclpy offers no public way to keep sim time and drop that subscription (switching ``use_sim_time``
-        off would, but then the node reports a parameter it does not follow); its cost, measured with
-        ``python -m bench.recorder --only cpu`` (``events + time source``), is what this saves."""
+        off would, but then the node reports a parameter it does not follow), hence the private attribute.
+        The second delivery costs about 20 us per tick, almost as much as recording a message
+        (``python -m bench.recorder --only cpu``: ``events + time source``)."""
         source = getattr(self, '_time_source', None)
         sub = getattr(source, '_clock_sub', None)
         if self._tick_ns is not None and sub is not None:

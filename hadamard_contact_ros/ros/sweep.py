@@ -6,6 +6,11 @@ went missing: a recorder kept a few hundred messages unread in its reader until 
 the bag fell short of what was published, with no lost-message event). A periodic sweep that takes every
 subscription until it is empty makes delivery independent of that count; taking is cheap when nothing is
 there, and an event that comes later for a message already taken finds nothing and is skipped.
+
+``handle.take_message`` is rclpy's internal take (what its executors call); rclpy has no public take
+outside an executor. The public route is the SingleThreadedExecutor, whose level-triggered wait set
+misses nothing; it costs the recorder 1.2 to 2.6 times the CPU per message of the EventsExecutor
+(``python -m bench.recorder --only cpu``), so the recorder keeps the EventsExecutor and this sweep.
 """
 
 from __future__ import annotations
