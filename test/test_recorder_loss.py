@@ -13,7 +13,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import pytest
-from nodes_util import PUBLISHER, PY, domain, recorder, ros_env  # noqa: F401 - fixture
+from nodes_util import PUBLISHER, PY, recorder, ros_env
 
 from hadamard_contact_ros.bag import read_messages
 from hadamard_contact_ros.ros.qos import CLOCK, LOOP
