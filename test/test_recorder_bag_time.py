@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 import pytest
-from nodes_util import domain, publish, recorder
+from nodes_util import publish, recorder
 
 from hadamard_contact_ros.bag import read_messages
 
