@@ -3,7 +3,8 @@
 #
 #   experiments/bilateral.sh [--controller modal|position_symmetric|position_symmetric_dob[,...]]
 #                            [--out DIR] [--duration SEC] [--storage mcap|sqlite3] [--offline]
-#                            [--all-in-one] [--executor events|single] [--timing lockstep|free_running]
+#                            [--processes per-node|per-side|one] [--realtime-priority N] [--executor events|single]
+#                            [--timing lockstep|free_running]
 #                            [--real-time-factor R] [--set NODE.PARAM=VALUE ...] [--timeout SEC]
 #
 # Sets up the venv (.venv) on first use, then runs hadamard_contact_ros.experiment.bilateral: every node

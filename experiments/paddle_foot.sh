@@ -4,7 +4,8 @@
 #   experiments/paddle_foot.sh [--icem true|false|both]
 #                              [--terrain flat|height_error|slope_lateral|slope_longitudinal|bump|random]
 #                              [--steps N] [--seed S] [--out DIR] [--storage mcap|sqlite3] [--offline]
-#                              [--all-in-one] [--executor events|single] [--real-time-factor R]
+#                              [--processes per-node|per-side|one] [--realtime-priority N] [--executor events|single]
+#                              [--real-time-factor R]
 #                              [--config FILE] [--set [NODE.]GROUP.NAME=VALUE ...] [--timeout SEC]
 #
 # Sets up the venv (.venv) on first use, then runs hadamard_contact_ros.experiment.paddle_foot: each node

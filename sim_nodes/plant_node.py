@@ -32,8 +32,9 @@ class PlantNode(SteppedPlantNode):
     def __init__(self, side: str, node_name: str | None = None) -> None:
         state_topic, command_topic, force_topic, joint = SIDES[side]
         inputs = {
+            # The controller answers the master's state: the slave's command carries the master's step.
             'command': Input(command_topic, JointState, lambda m: read_joint_state(m, (joint,), 'e')[2][0],
-                             safe=0.0),
+                             safe=0.0, answers_state=side == 'master'),
             'external_force': Input(force_topic, WrenchStamped, read_force_x),
         }
         super().__init__(node_name or f'{side}_plant', inputs=inputs, state_topic=state_topic)

@@ -48,6 +48,7 @@ def _nodes_on_fake_clock(monkeypatch, ros_args, make: Callable[[], tuple] = _bil
     clock = FakeTime()
     import hadamard_contact_ros.ros.plant_base as pb
     monkeypatch.setattr(pb.time, 'monotonic', clock.monotonic)
+    monkeypatch.setattr(pb.Ticker, 'start', lambda self: None)  # the test steps the plant itself
     ctx = rclpy.Context()
     rclpy.init(args=['--ros-args', *ros_args], context=ctx)
     import rclpy.node as rn

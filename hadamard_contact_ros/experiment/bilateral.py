@@ -1,9 +1,15 @@
 """The bilateral experiment as a graph of processes (``experiments/bilateral.sh`` calls this).
 
     python -m hadamard_contact_ros.experiment.bilateral [--controller modal[,position_symmetric,...]]
-        [--out DIR] [--duration SEC] [--storage mcap|sqlite3] [--offline] [--all-in-one]
+        [--out DIR] [--duration SEC] [--storage mcap|sqlite3] [--offline] [--processes per-node|per-side|one]
         [--executor events|single] [--timing lockstep|free_running] [--real-time-factor R]
         [--config FILE] [--set NODE.PARAM=VALUE ...] [--timeout SEC]
+
+Processes (``--processes``, :mod:`hadamard_contact_ros.experiment.processes`): ``per-node`` (default), every
+node its own; ``per-side``, the master side (``master_plant``, ``operator``) in one, the slave side
+(``bilateral_controller``, which :mod:`hadamard_contact_ros.bilateral.channel` puts there, ``environment``,
+``slave_plant``) in another (:data:`SIDES`); ``one`` (``--all-in-one``), every node in ``bilateral_graph``.
+The recorder is always a process of its own.
 
 Per controller: a domain of its own; ``bag_recorder`` first, then ``bilateral_controller``, ``operator``
 and ``environment``, then the plants (which wait for their subscribers and inputs before step 0). When
@@ -26,6 +32,7 @@ import yaml
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, NODES, load_config, parse_overrides
 from hadamard_contact_ros.cli.simulate import controllers_arg, default_out
+from hadamard_contact_ros.experiment import processes as P
 from hadamard_contact_ros.experiment import runner
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.experiment.graph import NodeSpec
@@ -34,6 +41,11 @@ from hadamard_contact_ros.params.yaml_file import load_params_file
 PLANTS = ('master_plant', 'slave_plant')
 RESPONDERS = ('bilateral_controller', 'operator', 'environment')
 RECORDER = runner.RECORDER
+SIDES = {'master': ('master_plant', 'operator'),
+         'slave': ('bilateral_controller', 'environment', 'slave_plant')}
+"""Side -> its nodes in start order: the master with the operator's hand; the slave with the environment and
+the controller (the channel's delays are between the master side and the controller)."""
+ONE = 'bilateral_graph'
 EXECUTABLES = {'master_plant': 'master_plant', 'slave_plant': 'slave_plant', 'operator': 'operator',
                'environment': 'environment', 'bilateral_controller': 'bilateral_controller'}
 
@@ -65,16 +77,16 @@ def recorder_spec(bag: Path, storage: str) -> NodeSpec:
                                 [t for t in T.TYPES if t not in (T.MASTER_STATE, T.SLAVE_STATE, T.CLOCK_TOPIC)])
 
 
-def graph_specs(params_file: Path, all_in_one: bool, executor: str) -> list[NodeSpec]:
-    pre = ['--executor', executor]
-    if all_in_one:
-        return [NodeSpec('bilateral_graph', 'bilateral_graph', params_file=params_file, pre_args=pre,
-                         rename=False)]
-    return [NodeSpec(name, EXECUTABLES[name], params_file=params_file, pre_args=pre) for name in RESPONDERS + PLANTS]
+def graph_specs(params_file: Path, processes: str, executor: str, realtime_priority: int = 0
+                ) -> tuple[list[NodeSpec], list[NodeSpec]]:
+    """(answering, finishing) processes of the graph, in start order (see the module doc)."""
+    groups = P.groups(processes, SIDES, ONE)
+    specs = [P.spec_of(g, params_file, executor, EXECUTABLES, realtime_priority) for g in groups]
+    return P.split(specs, groups, PLANTS)
 
 
-def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage: str, all_in_one: bool,
-              executor: str, timeout: float) -> dict[str, Any]:
+def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage: str, processes: str,
+              executor: str, timeout: float, realtime_priority: int = 0) -> dict[str, Any]:
     """One run of the graph; returns the run summary (raises :class:`ExperimentError`)."""
     sets = sets + [f'bilateral_controller.controller={controller}']
     cfg = load_config(config, parse_overrides(sets))
@@ -84,15 +96,13 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
         raise ExperimentError(f'{bag} exists already; choose another --out')
     params_file = out / 'params.yaml'
     params_file.write_text(yaml.safe_dump(effective_params(config, sets), sort_keys=False))
-    specs = graph_specs(params_file, all_in_one, executor)
-    answering = [s for s in specs if s.name not in PLANTS and not all_in_one]
-    finishing = [s for s in specs if s.name in PLANTS or all_in_one]
+    answering, finishing = graph_specs(params_file, processes, executor, realtime_priority)
     ran = runner.run_processes(runner.Graph(recorder_spec(bag, storage), answering, finishing), out, timeout)
     loop = ran['loop_wall_time_s']
     return {'controller': controller, 'domain_id': ran['domain_id'], 'steps': cfg.steps,
             'loop_wall_time_s': loop, 'total_wall_time_s': ran['total_wall_time_s'],
             **runner.rates(ran, cfg.steps, cfg.master.ts),
-            'all_in_one': all_in_one, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
+            'processes': processes, 'realtime_priority': realtime_priority, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -103,7 +113,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--duration', type=float, default=None, help='simulated seconds (default: params file)')
     ap.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     ap.add_argument('--offline', action='store_true', help='run `simulate` instead of the node graph')
-    ap.add_argument('--all-in-one', action='store_true', help='all nodes in one process, one executor')
+    P.add_arguments(ap, SIDES)
     ap.add_argument('--executor', choices=('events', 'single'), default='events')
     ap.add_argument('--timing', choices=('lockstep', 'free_running'), default=None)
     ap.add_argument('--real-time-factor', type=float, default=None,
@@ -137,7 +147,8 @@ def _run(a: argparse.Namespace) -> int | None:
     for name in a.controller:
         where = out if len(a.controller) == 1 else out / name
         print(f'bilateral: running {name} graph -> {where}', flush=True)
-        summary = run_graph(a.config, name, sets, where, a.storage, a.all_in_one, a.executor, a.timeout)
+        summary = run_graph(a.config, name, sets, where, a.storage, a.processes, a.executor, a.timeout,
+                             a.realtime_priority)
         (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
         seen: dict[str, int] = {}
         run = run_from_bag(where / 'bag', hold=a.timing == 'free_running', conflicts='first', report=seen)

@@ -2,7 +2,8 @@
 
     python -m hadamard_contact_ros.experiment.paddle_foot [--icem true|false|both]
         [--terrain flat|height_error|slope_lateral|slope_longitudinal|bump|random] [--steps N] [--seed S]
-        [--out DIR] [--storage mcap|sqlite3] [--offline] [--all-in-one] [--executor events|single]
+        [--out DIR] [--storage mcap|sqlite3] [--offline] [--processes per-node|per-side|one]
+        [--executor events|single]
         [--real-time-factor R] [--config FILE] [--set [NODE.]GROUP.NAME=VALUE ...] [--timeout SEC]
 
 Per run (``--icem both``: the baseline into ``DIR/baseline`` and ICEM into ``DIR/icem``): a ROS domain of
@@ -11,6 +12,11 @@ subscribers and its command's publisher before step 0); when the plant has publi
 walk and exited 0, the controller gets SIGINT, then the recorder, so it drains and closes the bag
 (:mod:`hadamard_contact_ros.experiment.runner`). Any node exiting non-zero (or early), or no finish within
 ``--timeout``, stops the run: exit 1 naming the node; the bag recorded so far is kept.
+
+Processes (``--processes``, :mod:`hadamard_contact_ros.experiment.processes`): the paddle foot's two sides
+(:data:`SIDES`) are the controller (``icem_controller``, the robot's computer) and the robot
+(``paddle_foot_plant``: both feet, their sensors and the ground), one node each, so ``per-side`` is
+``per-node`` with the processes named by side; ``one`` (``--all-in-one``): both in ``paddle_foot_graph``.
 
 Outputs: ``DIR/params.yaml`` (the effective params file every node was given), ``DIR/bag``,
 ``DIR/metrics.json``, ``DIR/figures/walk_<icem|baseline>.png`` (Fig. 6) and ``modes_<...>.png`` (Figs. 7/8),
@@ -30,9 +36,9 @@ from typing import Any
 import yaml
 
 from hadamard_contact_ros.cli.simulate import default_out
+from hadamard_contact_ros.experiment import processes as P
 from hadamard_contact_ros.experiment import runner
 from hadamard_contact_ros.experiment.errors import ExperimentError
-from hadamard_contact_ros.experiment.graph import NodeSpec
 from hadamard_contact_ros.foot import topics as T
 from hadamard_contact_ros.foot.config import (CONTROLLER, DEFAULT_CONFIG, PLANT, GROUP_TYPES, config_of,
                                               load_sections, params_document, parse_overrides)
@@ -42,6 +48,8 @@ from hadamard_contact_ros.lockstep.params import LoopParams, ResponderParams
 from hadamard_contact_ros.params.spec import specs
 
 ALL_IN_ONE = 'paddle_foot_graph'
+SIDES = {'controller': (CONTROLLER,), 'robot': (PLANT,)}
+"""Side -> its nodes in start order (see the module doc)."""
 MODES = {'true': (True,), 'false': (False,), 'both': (False, True)}
 
 
@@ -85,19 +93,19 @@ def effective_sections(config: Path, sets: list[str]) -> dict[str, dict[str, Any
     return {sec: {k: _typed(k, v) for k, v in vals.items()} for sec, vals in sections.items()}
 
 
-def graph_of(params_file: Path, bag: Path, storage: str, all_in_one: bool, executor: str) -> runner.Graph:
-    pre = ['--executor', executor]
-    if all_in_one:
-        rec = runner.recorder_spec(bag, storage, list(T.TYPES), [])
-        return runner.Graph(rec, [], [NodeSpec(ALL_IN_ONE, ALL_IN_ONE, params_file=params_file, pre_args=pre,
-                                               rename=False)])
-    rec = runner.recorder_spec(bag, storage, list(T.TYPES), list(T.CONTROLLER_TOPICS))
-    return runner.Graph(rec, [NodeSpec(CONTROLLER, CONTROLLER, params_file=params_file, pre_args=pre)],
-                        [NodeSpec(PLANT, PLANT, params_file=params_file, pre_args=pre)])
+def graph_of(params_file: Path, bag: Path, storage: str, processes: str, executor: str,
+             realtime_priority: int = 0) -> runner.Graph:
+    groups = P.groups(processes, SIDES, ALL_IN_ONE)
+    specs = [P.spec_of(g, params_file, executor, {CONTROLLER: CONTROLLER, PLANT: PLANT}, realtime_priority)
+             for g in groups]
+    answering, finishing = P.split(specs, groups, (PLANT,))
+    # The recorder waits for the controller's outputs only when the controller runs before the plant.
+    rec = runner.recorder_spec(bag, storage, list(T.TYPES), list(T.CONTROLLER_TOPICS) if answering else [])
+    return runner.Graph(rec, answering, finishing)
 
 
-def run_graph(config: Path, sets: list[str], out: Path, storage: str, all_in_one: bool, executor: str,
-              timeout: float) -> dict[str, Any]:
+def run_graph(config: Path, sets: list[str], out: Path, storage: str, processes: str, executor: str,
+              timeout: float, realtime_priority: int = 0) -> dict[str, Any]:
     """One run of the graph into ``out``; returns the run summary (raises :class:`ExperimentError`)."""
     sections = effective_sections(config, sets)
     cfg = config_of(sections)
@@ -107,13 +115,13 @@ def run_graph(config: Path, sets: list[str], out: Path, storage: str, all_in_one
         raise ExperimentError(f'{bag} exists already; choose another --out')
     params_file = out / 'params.yaml'
     params_file.write_text(yaml.safe_dump(params_document(sections), sort_keys=False))
-    ran = runner.run_processes(graph_of(params_file, bag, storage, all_in_one, executor), out, timeout)
+    ran = runner.run_processes(graph_of(params_file, bag, storage, processes, executor, realtime_priority), out, timeout)
     steps = int(round(WalkingPattern(cfg.walking).duration / cfg.plant.control_period))
     loop = ran['loop_wall_time_s']
     return {'icem': cfg.controller.icem, 'terrain': cfg.terrain.terrain, 'domain_id': ran['domain_id'],
             'steps': steps, 'loop_wall_time_s': loop, 'total_wall_time_s': ran['total_wall_time_s'],
             **runner.rates(ran, steps, cfg.plant.control_period),
-            'all_in_one': all_in_one, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
+            'processes': processes, 'realtime_priority': realtime_priority, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
 
 
 def summary_line(name: str, s: dict[str, Any]) -> str:
@@ -137,7 +145,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument('--out', type=Path, default=None, help='output folder (default: a new one under runs/)')
     ap.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     ap.add_argument('--offline', action='store_true', help='run `simulate --system paddle_foot` instead')
-    ap.add_argument('--all-in-one', action='store_true', help='both nodes in one process, one executor')
+    P.add_arguments(ap, SIDES)
     ap.add_argument('--executor', choices=('events', 'single'), default='events')
     ap.add_argument('--real-time-factor', type=float, default=None, help='pace the plant to the wall clock')
     ap.add_argument('--config', type=Path, default=DEFAULT_CONFIG)
@@ -171,7 +179,8 @@ def _run(a: argparse.Namespace) -> int:
         name = 'icem' if icem else 'baseline'
         where = out if len(modes) == 1 else out / name
         print(f'paddle_foot: running the {name} graph -> {where}', flush=True)
-        summary = run_graph(a.config, sets, where, a.storage, a.all_in_one, a.executor, a.timeout)
+        summary = run_graph(a.config, sets, where, a.storage, a.processes, a.executor, a.timeout,
+                             a.realtime_priority)
         (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
         seen: dict[str, int] = {}
         r = result_from_bag(where / 'bag', conflicts='first', report=seen)

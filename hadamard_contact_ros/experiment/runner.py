@@ -100,21 +100,30 @@ def rates(ran: dict[str, Any], steps: int, ts: float) -> dict[str, Any]:
 
 def loop_timing(logs: list[Path]) -> dict[str, Any] | None:
     """The plants' own timing summary (the ``timing {...}`` line each logs when it finishes): steps/s of
-    the loop itself, without start-up and discovery; the slowest plant's if there are several."""
-    found = []
+    the loop itself, without start-up and discovery; the slowest plant's if there are several, with every
+    plant's under ``plants`` (node name -> summary: free-running, its stale steps, step period and loop
+    latency per input, :meth:`hadamard_contact_ros.ros.plant_base.SteppedPlantNode.timing_summary`). A log
+    may hold several plants (nodes composed in one process)."""
+    found: dict[str, dict[str, Any]] = {}
     for log in logs:
         try:
             lines = log.read_text(errors='replace').splitlines()
         except OSError:
             continue
         for line in lines:
-            if ' timing {' in line:
-                try:
-                    found.append(json.loads(line[line.index(' timing {') + 8:]))
-                except ValueError:
-                    pass
-    rated = [t for t in found if t.get('steps_per_s')]
-    return min(rated, key=lambda t: t['steps_per_s']) if rated else None
+            at = line.find(': timing {')
+            if at < 0:
+                continue
+            try:
+                summary = json.loads(line[at + len(': timing '):])
+            except ValueError:
+                continue
+            node = line[:at].rsplit('[', 1)[-1].rstrip(']') if line[:at].endswith(']') else log.stem
+            found[node] = summary
+    rated = [t for t in found.values() if t.get('steps_per_s')]
+    if not rated:
+        return None
+    return {**min(rated, key=lambda t: t['steps_per_s']), 'plants': found}
 
 
 def watch(sup: Supervisor, finishing: tuple[str, ...], timeout: float) -> None:

@@ -3,7 +3,8 @@
 Every loop node publishes one ``DiagnosticStatus`` (name = node name, hardware_id = ``hadamard_contact_ros``)
 whose values are its counters: rejected inputs by reason (``rejected``: failed a content check; ``future``,
 ``stale``: a stamp for a step the node does not expect), late inputs, and what the node adds (saturated
-steps, watchdog trips, channel statistics). Level WARN once anything was rejected or tripped, else OK. The
+steps, watchdog trips, channel statistics), then any statistics the node adds (:meth:`Diagnostics.add`: a
+free-running plant's loop latency, median / p99 / max per input). Level WARN once anything was rejected or tripped, else OK. The
 same counters are logged once when the node finishes (:func:`summary`).
 """
 
@@ -28,12 +29,20 @@ class Diagnostics:
                  period: float = 1.0) -> None:
         self._node = node
         self._counters = counters
+        self._values: list[Callable[[], Mapping[str, int | float | str]]] = []
         self._pub = node.create_publisher(DiagnosticArray, TOPIC, _QOS)
         self._timer = node.create_timer(period, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def add(self, values: Callable[[], Mapping[str, int | float | str]]) -> None:
+        """More values for the status, not fault counters (e.g. latency statistics); they never raise
+        the level."""
+        self._values.append(values)
 
     def status(self) -> DiagnosticStatus:
         values = dict(self._counters())
         warn = any(int(values.get(k, 0) or 0) > 0 for k in _WARN_KEYS)
+        for more in self._values:
+            values.update(more())
         return DiagnosticStatus(
             level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK, name=self._node.get_name(),
             hardware_id='hadamard_contact_ros',

@@ -9,12 +9,15 @@ re-publishes its state when a new reader appears (a restarted node) or after ``r
 graph having started) it exits 3, naming the missing inputs.
 Optional pacing (``real_time_factor > 0``) sleeps to the wall clock.
 
-Free-running: a wall-clock timer steps the plant every ``Ts / real_time_factor`` (1 if 0) with the latest
-input of each kind (zero-order hold); inputs not stamped with the current step are counted as late, inputs
+Free-running: the plant's clock (:mod:`hadamard_contact_ros.ros.ticker`, ``free_running_clock``) steps it
+every ``Ts / real_time_factor`` (1 if 0) with the latest input of each kind (zero-order hold); inputs not stamped with the current step are counted as late, inputs
 stamped more than 1 s beyond the plant's step are refused. Watchdog: an input with a safe value (the
 actuator command: zero force) of which nothing has arrived for ``command_timeout`` (simulated seconds, i.e.
 ``command_timeout / real_time_factor`` of wall time, as a hardware watchdog counts) is replaced by the safe
-value until a fresh one arrives; the trip and the recovery are logged and counted. (By arrival, not by
+value until a fresh one arrives; the trip and the recovery are logged and counted. Loop latency: for each
+fresh input that answers the plant's own state (:attr:`Input.answers_state`), the wall time from publishing
+the state of the stamp's step to the step that applies it (:mod:`hadamard_contact_ros.lockstep.latency`),
+on ``/diagnostics`` and in the timing summary. (By arrival, not by
 stamp: free-running plants tick on their own timers, so a command's stamp, the step of the state the
 controller answered, is not the receiving plant's step.)
 
@@ -37,12 +40,14 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from hadamard_contact_ros.lockstep.barrier import Offer, StepBarrier
+from hadamard_contact_ros.lockstep.latency import StepLatency
 from hadamard_contact_ros.lockstep.params import LoopParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.diagnostics import Diagnostics, summary
 from hadamard_contact_ros.ros.messages import ClockWriter, Rejected, decoder, step_of
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.throttle import ThrottledLog
+from hadamard_contact_ros.ros.ticker import Ticker
 
 EXIT_STALLED = 3
 
@@ -56,6 +61,9 @@ class Input:
     safe: Any = None
     """Free-running watchdog: the value used while this input is older than ``command_timeout``
     (None: no watchdog on this input)."""
+    answers_state: bool = True
+    """The input answers this plant's own state (its stamp is the step of that state), so the time from
+    publishing the state to applying the input is the loop latency (free-running statistics)."""
 
     def reader(self, ts_ns: int) -> Callable[[Any], tuple[int, Any]]:
         """``data -> (step, value)`` for this input's subscription: decode, take the step from the stamp,
@@ -214,8 +222,7 @@ class SteppedPlantNode(Node):
         self.get_logger().info(f'starting: {self.steps} steps of {self.ts:g} s ({lp.timing})')
         self._publish(0)
         if lp.timing == 'free_running':
-            rtf = lp.real_time_factor or 1.0
-            self._watch_timer = self.create_timer(self.ts / rtf, self._free_tick, clock=self._steady)
+            self._start_ticker(lp)
         else:
             self._watch_timer = self.create_timer(min(0.1, lp.resend_period / 2), self._watch, clock=self._steady)
         if self.steps == 0:
@@ -251,6 +258,8 @@ class SteppedPlantNode(Node):
         self.get_logger().info('timing ' + json.dumps(self.timing_summary()))
         if self._watch_timer is not None:
             self._watch_timer.cancel()
+        if self.ticker is not None:
+            self.ticker.stop()
         self.done = True
 
     def timing_summary(self) -> dict[str, Any]:
@@ -265,6 +274,8 @@ class SteppedPlantNode(Node):
             out.update(wall_s=wall, steps_per_s=(len(t) - 1) / wall if wall > 0 else None,
                        period_ms={'median': float(np.median(d)), 'p99': float(np.percentile(d, 99)),
                                   'max': float(d.max()), 'min': float(d.min())})
+        if self.ticker is not None:
+            out.update(self.ticker.summary(), latency={n: s.summary() for n, s in self.latency.items()})
         return out
 
     def _watch(self) -> None:
@@ -310,6 +321,7 @@ class SteppedPlantNode(Node):
             values[name] = latest[1] if latest is not None else self.hold_value(name)
             if spec.safe is not None and timeout > 0.0:
                 self._watchdog(name, spec, latest, timeout, values)
+        self._record_latency(self._fresh)
         self._fresh.clear()
         self.late_steps += late
         self.advance(values)
@@ -317,6 +329,41 @@ class SteppedPlantNode(Node):
         self._publish(self.step)
         if self.step >= self.steps:
             self._finish()
+
+    # -- free-running clock and loop latency (the mechanism: :mod:`hadamard_contact_ros.ros.ticker`) ---
+    ticker: Ticker | None = None
+    latency: dict[str, StepLatency] = {}
+
+    def _start_ticker(self, lp: LoopParams) -> None:
+        self.latency = {n: StepLatency() for n, s in self.inputs.items() if s.answers_state}
+        self.ticker = Ticker(self, int(round(self.ts_ns / (lp.real_time_factor or 1.0))), self._free_tick,
+                             lp.free_running_clock, lp.realtime_priority, on_error=self._tick_failed)
+        self.diagnostics.add(self.latency_values)
+        self.ticker.start()
+
+    def _tick_failed(self, e: BaseException) -> None:
+        self.get_logger().error(f'free-running step {self.step} failed: {e!r}')
+        self.exit_code, self.done = 1, True
+
+    def _record_latency(self, fresh: set[str]) -> None:
+        """Per fresh input that answers this plant's state ``k``: publication of ``k`` -> this step."""
+        now, j, sent = time.monotonic_ns(), self.step, self._step_ns
+        for name in fresh:
+            stats = self.latency.get(name)
+            k = self._latest[name][0]
+            if stats is not None and 0 <= k < len(sent) and k <= j:
+                stats.add(k, j, sent[k], now)
+
+    def latency_values(self) -> dict[str, str]:
+        """``/diagnostics`` values: per input, the loop latency's median / p99 / max (ms) so far."""
+        out = {}
+        for name, s in self.latency.items():
+            m = s.wall.summary_ms()
+            for q in ('median', 'p99', 'max'):
+                out[f'latency_{name}_{q}_ms'] = 'n/a' if m[q] is None else f'{m[q]:.3f}'
+        if self.ticker is not None:
+            out['skipped_periods'] = str(self.ticker.skipped_periods)
+        return out
 
     def _watchdog(self, name: str, spec: Input, latest: tuple[int, Any] | None, timeout: float,
                   values: dict[str, Any]) -> None:

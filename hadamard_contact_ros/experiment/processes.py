@@ -1,0 +1,80 @@
+"""Which nodes share a process: ``--processes per-node|per-side|one`` as data.
+
+A graph is a table of sides (side -> its nodes, in start order). ``per-node`` gives every node a process
+of its own (its own executable); ``per-side`` one process per side, ``one`` a single process for all, both
+through ``compose`` (:mod:`hadamard_contact_ros.nodes.compose`): the nodes stay separate rclpy nodes, each
+with its own name and its own section of the params file, spun by one executor, as ``rclcpp_components``
+composes C++ nodes. A process whose nodes include a plant finishes the run (it exits when its plants have
+published their last state); the others answer until they are stopped.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from hadamard_contact_ros.experiment.graph import NodeSpec, executable
+
+PROCESSES = ('per-node', 'per-side', 'one')
+COMPOSE = 'compose'
+
+
+@dataclass(frozen=True)
+class Group:
+    """One process: its name (log file, process table) and its nodes."""
+
+    name: str
+    nodes: tuple[str, ...]
+
+
+def side_process(side: str) -> str:
+    """The process name of a side (``master`` -> ``master_side``)."""
+    return f'{side}_side'
+
+
+def groups(processes: str, sides: Mapping[str, Sequence[str]], one: str) -> list[Group]:
+    """The processes of a graph whose ``sides`` table lists its nodes; ``one``: the single process's name."""
+    if processes == 'per-node':
+        return [Group(n, (n,)) for nodes in sides.values() for n in nodes]
+    if processes == 'per-side':
+        return [Group(side_process(s), tuple(nodes)) for s, nodes in sides.items()]
+    if processes == 'one':
+        return [Group(one, tuple(n for nodes in sides.values() for n in nodes))]
+    raise ValueError(f'unknown --processes {processes!r}; use one of {", ".join(PROCESSES)}')
+
+
+def spec_of(group: Group, params_file: Path, executor: str, executables: Mapping[str, str],
+            realtime_priority: int = 0) -> NodeSpec:
+    """The command of one process: a node's own executable, or ``compose --nodes a,b,...``;
+    ``realtime_priority > 0``: under ``chrt --fifo`` at that priority (every thread of the process, the
+    middleware's too; needs root or ``CAP_SYS_NICE``)."""
+    pre = ['--executor', executor]
+    single = len(group.nodes) == 1 and group.name == group.nodes[0]
+    exe = executables[group.name] if single else COMPOSE
+    if not single:
+        pre = ['--nodes', ','.join(group.nodes), *pre]
+    if realtime_priority > 0:
+        pre, exe = ['--fifo', str(realtime_priority), executable(exe), *pre], 'chrt'
+    return NodeSpec(group.name, exe, params_file=params_file, rename=single, pre_args=pre)
+
+
+def split(specs: Sequence[NodeSpec], groups_: Sequence[Group], finishing_nodes: Sequence[str]
+          ) -> tuple[list[NodeSpec], list[NodeSpec]]:
+    """(answering, finishing) processes: a process finishes the run when it holds a finishing node."""
+    ends = {g.name for g in groups_ if any(n in finishing_nodes for n in g.nodes)}
+    return [s for s in specs if s.name not in ends], [s for s in specs if s.name in ends]
+
+
+def add_arguments(ap: argparse.ArgumentParser, sides: Mapping[str, Sequence[str]]) -> None:
+    """``--processes``, ``--all-in-one`` (its alias for ``one``) and ``--realtime-priority`` of a runner."""
+    listing = '; '.join(f'{side}: {", ".join(nodes)}' for side, nodes in sides.items())
+    ap.add_argument('--processes', choices=PROCESSES, default='per-node',
+                    help=f'every node its own process, one per side ({listing}), or one for all (the '
+                    f'recorder apart)')
+    ap.add_argument('--all-in-one', dest='processes', action='store_const', const='one',
+                    help='the same as --processes one')
+    ap.add_argument('--realtime-priority', type=int, default=0, choices=range(0, 99), metavar='0..98',
+                    help='run every node process under SCHED_FIFO at this priority (chrt --fifo; needs root '
+                    'or CAP_SYS_NICE); 0 = normal scheduling')

@@ -1,0 +1,141 @@
+"""The free-running clock of a plant: a call at every period of the wall clock.
+
+Two mechanisms (the plant's ``free_running_clock`` parameter):
+
+* ``thread`` (default): a thread of its own sleeps to absolute deadlines ``t0 + j P`` on the monotonic
+  clock (``time.sleep`` is ``clock_nanosleep`` there; the thread's timer slack is set to 1 us instead of
+  Linux's 50 us). A late wake-up does not shift the grid; more than half a period behind (an overloaded
+  machine), the thread goes on from the next grid point instead of firing the missed periods back to back
+  (a step fired right after another has no answer to its state yet) and counts the periods it left out
+  (``skipped_periods``; simulated time then falls behind the wall clock).
+  ``t0`` is a multiple of the period on the system's real-time clock, so every plant of a graph samples at
+  the same instants (as one hardware clock would), on two hosts too as far as their clocks agree: with
+  independent phases the controller's answer to one plant would wait for the other plant's next state.
+  ``realtime_priority > 0`` runs this thread under ``SCHED_FIFO`` at that priority (as ``ros2_control``'s
+  controller manager does), so a busy core cannot delay its wake-up; needs root or ``CAP_SYS_NICE`` (else
+  one warning and normal scheduling). The thread only sleeps and steps, and Linux's real-time throttling
+  (95 % of each second by default) bounds it anyway.
+* ``timer``: an rclpy timer on the steady clock, dispatched by the node's executor with everything else
+  (a late dispatch fires the missed periods back to back).
+
+The tick runs on the clock's thread with the inputs arriving on the executor's: the plant reads the latest
+of each under the GIL (a dict lookup is atomic). A waiting clock thread gets the GIL within
+:data:`SWITCH_INTERVAL`, and the objects made during start-up are frozen out of the garbage collector
+(``gc.freeze``), so a full collection in the run scans only what the run allocated.
+"""
+
+from __future__ import annotations
+
+import gc
+import os
+import sys
+import threading
+import time
+from collections.abc import Callable
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+CLOCKS = ('thread', 'timer')
+SWITCH_INTERVAL = 0.0005
+"""Seconds another thread may hold the GIL while the clock thread waits for it (Python's default: 5 ms,
+five periods at 1 kHz); set for the process when the clock thread starts."""
+PR_SET_TIMERSLACK = 29
+
+
+def tight_timer_slack(slack_ns: int = 1_000) -> bool:
+    """Linux: let this thread's sleeps end within ``slack_ns`` of their deadline (default slack 50 us)."""
+    try:
+        import ctypes
+        return ctypes.CDLL(None, use_errno=True).prctl(PR_SET_TIMERSLACK, slack_ns, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def set_realtime(priority: int) -> str | None:
+    """``SCHED_FIFO`` at ``priority`` for the calling thread; None, or why not."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, AttributeError) as e:
+        return str(e)
+    return None
+
+
+def grid_start(period_ns: int, now_mono_ns: int, now_real_ns: int) -> int:
+    """The first monotonic instant after ``now_mono_ns`` that is a multiple of the period on the real-time
+    clock (``now_real_ns`` read at the same moment)."""
+    phase = period_ns - now_real_ns % period_ns
+    return now_mono_ns + phase
+
+
+class Ticker:
+    """Calls ``tick()`` every ``period_ns`` (see the module doc); ``stop()`` ends it."""
+
+    def __init__(self, node: Node, period_ns: int, tick: Callable[[], None], clock: str = 'thread',
+                 priority: int = 0, on_error: Callable[[BaseException], None] | None = None) -> None:
+        if clock not in CLOCKS:
+            raise ValueError(f'unknown free_running_clock {clock!r}; use one of {CLOCKS}')
+        self.node, self.period_ns, self.tick, self.clock, self.priority = node, period_ns, tick, clock, priority
+        self.on_error = on_error
+        self.skipped_periods = 0
+        self.first_tick_ns: int | None = None
+        """Monotonic instant of the first period (for comparing the plants' start)."""
+        self._stop = threading.Event()
+        self._timer = None
+        self._thread: threading.Thread | None = None
+
+    def start(self) -> None:
+        if self.clock == 'timer':
+            self.first_tick_ns = time.monotonic_ns() + self.period_ns
+            self._timer = self.node.create_timer(self.period_ns / 1e9, self.tick,
+                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
+            return
+        self._thread = threading.Thread(target=self._run, name='plant_clock', daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._timer is not None:
+            self._timer.cancel()
+
+    def join(self, timeout: float = 1.0) -> None:
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout)
+
+    def summary(self) -> dict[str, object]:
+        """For the plant's timing summary: the mechanism, skipped periods and the first period's instant."""
+        return {'clock': self.clock, 'realtime_priority': self.priority, 'skipped_periods': self.skipped_periods,
+                'first_tick_ns': self.first_tick_ns}
+
+    def _run(self) -> None:
+        tight_timer_slack()
+        gc.freeze()  # the start-up's objects: a full collection in the run then scans only the run's
+        sys.setswitchinterval(SWITCH_INTERVAL)
+        if self.priority > 0:
+            why = set_realtime(self.priority)
+            if why is not None:
+                self.node.get_logger().warning(f'realtime_priority {self.priority}: SCHED_FIFO refused ({why}); '
+                                               f'the clock thread runs under normal scheduling')
+        period = self.period_ns
+        next_ns = grid_start(period, time.monotonic_ns(), time.time_ns())
+        self.first_tick_ns = next_ns
+        while not self._stop.is_set() and self.node.context.ok():
+            delay = next_ns - time.monotonic_ns()
+            if delay > 0:
+                time.sleep(delay * 1e-9)
+            if self._stop.is_set():
+                return
+            try:
+                self.tick()
+            except Exception as e:  # noqa: BLE001 - end the run, as an exception in a callback would
+                if self._stop.is_set() or not self.node.context.ok():
+                    return  # shut down under it (SIGINT)
+                if self.on_error is not None:
+                    self.on_error(e)
+                return
+            next_ns += period
+            now = time.monotonic_ns()
+            if now - next_ns > period // 2:  # far behind: on from the next grid point, not in a burst
+                aligned = next_ns + ((now - next_ns) // period + 1) * period
+                self.skipped_periods += (aligned - next_ns) // period
+                next_ns = aligned
