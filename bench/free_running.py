@@ -35,7 +35,7 @@ PLANTS = ('master_plant', 'slave_plant')
 TARGETS = {'stale_percent': 1.0, 'period_p99_ms': 1.5, 'period_max_ms': 10.0, 'lockstep_ratio': 0.5}
 
 
-def graph_run(processes: str, timing: str, duration: float, sets: list[str], rt: int = 0) -> dict:
+def graph_run(processes: str, timing: str, duration: float, sets: list[str], rt: int = 0, nice: int = 0) -> dict:
     """One run of the bilateral graph with the recorder; the run summary (``run.json``)."""
     from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG
     from hadamard_contact_ros.experiment import bilateral as B
@@ -43,7 +43,7 @@ def graph_run(processes: str, timing: str, duration: float, sets: list[str], rt:
     every = [f'**.duration={duration!r}'] + [f'{n}.timing={timing}' for n in B.PLANTS + B.RESPONDERS]
     try:
         s = B.run_graph(DEFAULT_CONFIG, 'modal', every + list(sets), out / 'run', 'mcap', processes, 'events',
-                        timeout=duration * 5 + 120, realtime_priority=rt)
+                        timeout=duration * 5 + 120, realtime_priority=rt, nice=nice)
     finally:
         shutil.rmtree(out, ignore_errors=True)
     s['load_avg'] = os.getloadavg()[0]
@@ -59,11 +59,17 @@ def free_figures(s: dict) -> dict:
         if t is None:
             raise RuntimeError(f'no timing summary of {name} in the run')
         lat = {k: {q: v.get(f'{q}_ms') for q in ('median', 'p99', 'max')} for k, v in t.get('latency', {}).items()}
+        closed = t.get('loop_closed') or {'step': t['steps'], 'late_steps_before': t['late_steps']}
+        after = t['steps'] - closed['step']
         per[name] = {'steps': t['steps'], 'stale_percent': 100.0 * t['late_steps'] / max(1, t['steps']),
+                     'loop_closed_at_step': closed['step'],
+                     'stale_percent_after_start': 100.0 * (t['late_steps'] - closed['late_steps_before']) / max(1, after),
                      'period_ms': t['period_ms'], 'skipped_periods': t.get('skipped_periods'),
                      'latency_ms': lat, 'first_tick_ns': t.get('first_tick_ns'), 'cpu_s': t.get('cpu_s')}
     ticks = [p['first_tick_ns'] for p in per.values() if p['first_tick_ns'] is not None]
     return {'plants': per, 'stale_percent': max(p['stale_percent'] for p in per.values()),
+            'stale_percent_after_start': max(p['stale_percent_after_start'] for p in per.values()),
+            'loop_closed_at_step': max(p['loop_closed_at_step'] for p in per.values()),
             'period_median_ms': max(p['period_ms']['median'] for p in per.values()),
             'period_p99_ms': max(p['period_ms']['p99'] for p in per.values()),
             'period_max_ms': max(p['period_ms']['max'] for p in per.values()),
@@ -76,7 +82,8 @@ def free_line(mode: str, f: dict) -> str:
     lat = f['latency_command_ms'] or {}
     num = lambda v, fmt='.3f': 'n/a' if v is None else format(v, fmt)  # noqa: E731
     return (f"  free-running {mode:8s}: stale {f['stale_percent']:.2f} % (master "
-            f"{f['plants']['master_plant']['stale_percent']:.2f}, slave {f['plants']['slave_plant']['stale_percent']:.2f}); "
+            f"{f['plants']['master_plant']['stale_percent']:.2f}, slave {f['plants']['slave_plant']['stale_percent']:.2f}), "
+            f"{f['stale_percent_after_start']:.2f} % after the loop closed (step {f['loop_closed_at_step']}); "
             f"period median {f['period_median_ms']:.3f} p99 {f['period_p99_ms']:.3f} max {f['period_max_ms']:.2f} ms; "
             f"skipped {sum(p['skipped_periods'] or 0 for p in f['plants'].values())}; master loop latency median "
             f"{num(lat.get('median'))} p99 {num(lat.get('p99'))} max {num(lat.get('max'))} ms; start skew "
@@ -115,6 +122,8 @@ def main(argv=None) -> int:
                     help='e.g. master_plant.free_running_clock=timer (both plants: give both)')
     ap.add_argument('--realtime-priority', type=int, default=0, help='free-running runs: every loop process '
                     'under SCHED_FIFO at this priority (experiments/bilateral.sh --realtime-priority)')
+    ap.add_argument('--nice', type=int, default=0, help='free-running runs: the node processes\' nice and '
+                    'autogroup nice (experiments/bilateral.sh --nice)')
     ap.add_argument('--json', type=Path, default=None, help='write every figure to this file')
     a = ap.parse_args(argv)
     sigterm_raises()
@@ -127,7 +136,7 @@ def main(argv=None) -> int:
         print(f'round {r + 1}/{a.rounds}', flush=True)
         order = modes[r % len(modes):] + modes[:r % len(modes)]  # a different mode first in each round
         for mode in order:
-            f = free_figures(graph_run(mode, 'free_running', a.duration, a.set, a.realtime_priority))
+            f = free_figures(graph_run(mode, 'free_running', a.duration, a.set, a.realtime_priority, a.nice))
             free[mode].append(f)
             print(free_line(mode, f), flush=True)
         if a.lockstep_duration > 0:
@@ -139,11 +148,12 @@ def main(argv=None) -> int:
     print(f'medians over {a.rounds} rounds ({time.monotonic() - t0:.0f} s):')
     summary: dict = {'free_running': {}, 'lockstep': {}, 'targets': TARGETS}
     for mode in modes:
-        m = {k: medians(free[mode], (k,)) for k in ('stale_percent', 'period_median_ms', 'period_p99_ms',
+        m = {k: medians(free[mode], (k,)) for k in ('stale_percent', 'stale_percent_after_start', 'period_median_ms', 'period_p99_ms',
                                                      'period_max_ms', 'start_skew_ms')}
         m.update({f'latency_{q}_ms': medians(free[mode], ('latency_command_ms', q)) for q in ('median', 'p99', 'max')})
         summary['free_running'][mode] = m
-        print(f"  free-running {mode:8s}: stale {m['stale_percent']:.2f} % (target < 1), period median "
+        print(f"  free-running {mode:8s}: stale {m['stale_percent']:.2f} % (target < 1; "
+              f"{m['stale_percent_after_start']:.2f} % after the loop closed), period median "
               f"{m['period_median_ms']:.3f} p99 {m['period_p99_ms']:.3f} (<= 1.5) max {m['period_max_ms']:.2f} "
               f"(<= 10) ms; master loop latency median {m['latency_median_ms']} p99 {m['latency_p99_ms']} max "
               f"{m['latency_max_ms']} ms")

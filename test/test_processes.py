@@ -81,6 +81,14 @@ def test_realtime_priority_runs_the_process_under_chrt():
     assert Path(argv[3]).name == 'compose' and argv[4:6] == ['--nodes', 'master_plant,operator']
 
 
+def test_nice_sets_the_process_and_its_autogroup():
+    _, finishing = B.graph_specs(PARAMS, 'per-node', 'events', nice=-5)
+    argv = finishing[0].argv()
+    assert Path(argv[0]).name == 'sh' and argv[1] == '-c'
+    assert 'echo -5 > /proc/self/autogroup' in argv[2] and 'exec nice -n -5 "$0" "$@"' in argv[2]
+    assert Path(argv[3]).name == 'master_plant' and argv[4:6] == ['--executor', 'events']
+
+
 def test_compose_refuses_an_unknown_node_with_one_line():
     r = subprocess.run([str(Path(sys.executable).parent / 'compose'), '--nodes', 'master_plant,bogus'],
                        capture_output=True, text=True, timeout=60, cwd=REPO)

@@ -32,8 +32,6 @@ class LoopParams:
     free_running_clock: str = param('thread', 'free_running: what paces the steps; thread: a thread of its own '
                                     'sleeping to absolute deadlines on a grid shared by every plant; timer: an '
                                     'rclpy timer in the executor', choices=('thread', 'timer'), read_only=True)
-    realtime_priority: int = param(0, 'free_running, clock thread: SCHED_FIFO at this priority (needs root or '
-                                   'CAP_SYS_NICE); 0 = normal scheduling', low=0, high=98, read_only=True)
     start_timeout: float = param(60.0, 'wall time to wait for inputs and subscribers before step 0, '
                                  'and for the inputs of step 0 (exit code 3); 0 = wait forever', unit='s', low=0.0, high=1e6, read_only=True)
 

@@ -275,7 +275,8 @@ class SteppedPlantNode(Node):
                        period_ms={'median': float(np.median(d)), 'p99': float(np.percentile(d, 99)),
                                   'max': float(d.max()), 'min': float(d.min())})
         if self.ticker is not None:
-            out.update(self.ticker.summary(), latency={n: s.summary() for n, s in self.latency.items()})
+            out.update(self.ticker.summary(), latency={n: s.summary() for n, s in self.latency.items()},
+                       loop_closed=self.loop_closed)
         return out
 
     def _watch(self) -> None:
@@ -321,8 +322,9 @@ class SteppedPlantNode(Node):
             values[name] = latest[1] if latest is not None else self.hold_value(name)
             if spec.safe is not None and timeout > 0.0:
                 self._watchdog(name, spec, latest, timeout, values)
-        self._record_latency(self._fresh)
-        self._fresh.clear()
+        # A swap, not a clear: the clock thread steps while the executor's thread adds arrivals.
+        fresh, self._fresh = self._fresh, set()
+        self._record_latency(fresh)
         self.late_steps += late
         self.advance(values)
         self.barrier.advance()
@@ -333,11 +335,12 @@ class SteppedPlantNode(Node):
     # -- free-running clock and loop latency (the mechanism: :mod:`hadamard_contact_ros.ros.ticker`) ---
     ticker: Ticker | None = None
     latency: dict[str, StepLatency] = {}
+    loop_closed: dict[str, int] | None = None
 
     def _start_ticker(self, lp: LoopParams) -> None:
         self.latency = {n: StepLatency() for n, s in self.inputs.items() if s.answers_state}
         self.ticker = Ticker(self, int(round(self.ts_ns / (lp.real_time_factor or 1.0))), self._free_tick,
-                             lp.free_running_clock, lp.realtime_priority, on_error=self._tick_failed)
+                             lp.free_running_clock, on_error=self._tick_failed)
         self.diagnostics.add(self.latency_values)
         self.ticker.start()
 
@@ -346,8 +349,12 @@ class SteppedPlantNode(Node):
         self.exit_code, self.done = 1, True
 
     def _record_latency(self, fresh: set[str]) -> None:
-        """Per fresh input that answers this plant's state ``k``: publication of ``k`` -> this step."""
+        """Per fresh input that answers this plant's state ``k``: publication of ``k`` -> this step. Also
+        notes the step at which every input had arrived once (the loop closed; steps before it are the
+        start-up's, while the other side still starts)."""
         now, j, sent = time.monotonic_ns(), self.step, self._step_ns
+        if self.loop_closed is None and len(self._latest) == len(self.inputs):
+            self.loop_closed = {'step': j, 'late_steps_before': self.late_steps}
         for name in fresh:
             stats = self.latency.get(name)
             k = self._latest[name][0]

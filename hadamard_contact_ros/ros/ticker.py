@@ -11,10 +11,10 @@ Two mechanisms (the plant's ``free_running_clock`` parameter):
   ``t0`` is a multiple of the period on the system's real-time clock, so every plant of a graph samples at
   the same instants (as one hardware clock would), on two hosts too as far as their clocks agree: with
   independent phases the controller's answer to one plant would wait for the other plant's next state.
-  ``realtime_priority > 0`` runs this thread under ``SCHED_FIFO`` at that priority (as ``ros2_control``'s
-  controller manager does), so a busy core cannot delay its wake-up; needs root or ``CAP_SYS_NICE`` (else
-  one warning and normal scheduling). The thread only sleeps and steps, and Linux's real-time throttling
-  (95 % of each second by default) bounds it anyway.
+  Real-time scheduling of this thread alone (``SCHED_FIFO``, as ``ros2_control``'s controller manager
+  does) is not offered: measured, it made the loop worse (the clock stepped on time while the executor
+  thread that delivers the inputs, at normal priority, fell behind: loop latency ~1 s); the whole process
+  under ``SCHED_FIFO`` (the runners' ``--realtime-priority``) is what helps.
 * ``timer``: an rclpy timer on the steady clock, dispatched by the node's executor with everything else
   (a late dispatch fires the missed periods back to back).
 
@@ -27,7 +27,6 @@ of each under the GIL (a dict lookup is atomic). A waiting clock thread gets the
 from __future__ import annotations
 
 import gc
-import os
 import sys
 import threading
 import time
@@ -52,15 +51,6 @@ def tight_timer_slack(slack_ns: int = 1_000) -> bool:
         return False
 
 
-def set_realtime(priority: int) -> str | None:
-    """``SCHED_FIFO`` at ``priority`` for the calling thread; None, or why not."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (OSError, AttributeError) as e:
-        return str(e)
-    return None
-
-
 def grid_start(period_ns: int, now_mono_ns: int, now_real_ns: int) -> int:
     """The first monotonic instant after ``now_mono_ns`` that is a multiple of the period on the real-time
     clock (``now_real_ns`` read at the same moment)."""
@@ -68,14 +58,24 @@ def grid_start(period_ns: int, now_mono_ns: int, now_real_ns: int) -> int:
     return now_mono_ns + phase
 
 
+def next_deadline(done_ns: int, now_ns: int, period_ns: int) -> tuple[int, int]:
+    """After the step due at ``done_ns``: (the next deadline, periods skipped). The next grid point,
+    unless that is more than half a period past already: then the first grid point after ``now_ns``."""
+    nxt = done_ns + period_ns
+    if now_ns - nxt <= period_ns // 2:
+        return nxt, 0
+    aligned = nxt + ((now_ns - nxt) // period_ns + 1) * period_ns
+    return aligned, (aligned - nxt) // period_ns
+
+
 class Ticker:
     """Calls ``tick()`` every ``period_ns`` (see the module doc); ``stop()`` ends it."""
 
     def __init__(self, node: Node, period_ns: int, tick: Callable[[], None], clock: str = 'thread',
-                 priority: int = 0, on_error: Callable[[BaseException], None] | None = None) -> None:
+                 on_error: Callable[[BaseException], None] | None = None) -> None:
         if clock not in CLOCKS:
             raise ValueError(f'unknown free_running_clock {clock!r}; use one of {CLOCKS}')
-        self.node, self.period_ns, self.tick, self.clock, self.priority = node, period_ns, tick, clock, priority
+        self.node, self.period_ns, self.tick, self.clock = node, period_ns, tick, clock
         self.on_error = on_error
         self.skipped_periods = 0
         self.first_tick_ns: int | None = None
@@ -104,18 +104,13 @@ class Ticker:
 
     def summary(self) -> dict[str, object]:
         """For the plant's timing summary: the mechanism, skipped periods and the first period's instant."""
-        return {'clock': self.clock, 'realtime_priority': self.priority, 'skipped_periods': self.skipped_periods,
+        return {'clock': self.clock, 'skipped_periods': self.skipped_periods,
                 'first_tick_ns': self.first_tick_ns}
 
     def _run(self) -> None:
         tight_timer_slack()
         gc.freeze()  # the start-up's objects: a full collection in the run then scans only the run's
         sys.setswitchinterval(SWITCH_INTERVAL)
-        if self.priority > 0:
-            why = set_realtime(self.priority)
-            if why is not None:
-                self.node.get_logger().warning(f'realtime_priority {self.priority}: SCHED_FIFO refused ({why}); '
-                                               f'the clock thread runs under normal scheduling')
         period = self.period_ns
         next_ns = grid_start(period, time.monotonic_ns(), time.time_ns())
         self.first_tick_ns = next_ns
@@ -133,9 +128,5 @@ class Ticker:
                 if self.on_error is not None:
                     self.on_error(e)
                 return
-            next_ns += period
-            now = time.monotonic_ns()
-            if now - next_ns > period // 2:  # far behind: on from the next grid point, not in a burst
-                aligned = next_ns + ((now - next_ns) // period + 1) * period
-                self.skipped_periods += (aligned - next_ns) // period
-                next_ns = aligned
+            next_ns, skipped = next_deadline(next_ns, time.monotonic_ns(), period)
+            self.skipped_periods += skipped
