@@ -35,7 +35,7 @@ PLANTS = ('master_plant', 'slave_plant')
 TARGETS = {'stale_percent': 1.0, 'period_p99_ms': 1.5, 'period_max_ms': 10.0, 'lockstep_ratio': 0.5}
 
 
-def graph_run(processes: str, timing: str, duration: float, sets: list[str], rt: int = 0, nice: int = 0) -> dict:
+def graph_run(processes: str, timing: str, duration: float, sets: list[str], nice: int = 0) -> dict:
     """One run of the bilateral graph with the recorder; the run summary (``run.json``)."""
     from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG
     from hadamard_contact_ros.experiment import bilateral as B
@@ -43,7 +43,7 @@ def graph_run(processes: str, timing: str, duration: float, sets: list[str], rt:
     every = [f'**.duration={duration!r}'] + [f'{n}.timing={timing}' for n in B.PLANTS + B.RESPONDERS]
     try:
         s = B.run_graph(DEFAULT_CONFIG, 'modal', every + list(sets), out / 'run', 'mcap', processes, 'events',
-                        timeout=duration * 5 + 120, realtime_priority=rt, nice=nice)
+                        timeout=duration * 5 + 120, nice=nice)
     finally:
         shutil.rmtree(out, ignore_errors=True)
     s['load_avg'] = os.getloadavg()[0]
@@ -120,8 +120,6 @@ def main(argv=None) -> int:
     ap.add_argument('--lockstep-processes', default='per-node,per-side,one')
     ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                     help='e.g. master_plant.free_running_clock=timer (both plants: give both)')
-    ap.add_argument('--realtime-priority', type=int, default=0, help='free-running runs: every loop process '
-                    'under SCHED_FIFO at this priority (experiments/bilateral.sh --realtime-priority)')
     ap.add_argument('--nice', type=int, default=0, help='free-running runs: the node processes\' nice and '
                     'autogroup nice (experiments/bilateral.sh --nice)')
     ap.add_argument('--json', type=Path, default=None, help='write every figure to this file')
@@ -136,7 +134,7 @@ def main(argv=None) -> int:
         print(f'round {r + 1}/{a.rounds}', flush=True)
         order = modes[r % len(modes):] + modes[:r % len(modes)]  # a different mode first in each round
         for mode in order:
-            f = free_figures(graph_run(mode, 'free_running', a.duration, a.set, a.realtime_priority, a.nice))
+            f = free_figures(graph_run(mode, 'free_running', a.duration, a.set, a.nice))
             free[mode].append(f)
             print(free_line(mode, f), flush=True)
         if a.lockstep_duration > 0:

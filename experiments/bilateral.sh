@@ -3,7 +3,7 @@
 #
 #   experiments/bilateral.sh [--controller modal|position_symmetric|position_symmetric_dob[,...]]
 #                            [--out DIR] [--duration SEC] [--storage mcap|sqlite3] [--offline]
-#                            [--processes per-node|per-side|one] [--realtime-priority N] [--executor events|single]
+#                            [--processes per-node|per-side|one] [--nice N] [--executor events|single]
 #                            [--timing lockstep|free_running]
 #                            [--real-time-factor R] [--set NODE.PARAM=VALUE ...] [--timeout SEC]
 #

@@ -4,7 +4,7 @@
 #   experiments/paddle_foot.sh [--icem true|false|both]
 #                              [--terrain flat|height_error|slope_lateral|slope_longitudinal|bump|random]
 #                              [--steps N] [--seed S] [--out DIR] [--storage mcap|sqlite3] [--offline]
-#                              [--processes per-node|per-side|one] [--realtime-priority N] [--executor events|single]
+#                              [--processes per-node|per-side|one] [--nice N] [--executor events|single]
 #                              [--real-time-factor R]
 #                              [--config FILE] [--set [NODE.]GROUP.NAME=VALUE ...] [--timeout SEC]
 #

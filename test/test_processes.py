@@ -74,13 +74,6 @@ def test_foot_processes():
         assert [s.name for s in g.finishing] == names[-1:]
 
 
-def test_realtime_priority_runs_the_process_under_chrt():
-    _, finishing = B.graph_specs(PARAMS, 'per-side', 'events', realtime_priority=20)
-    argv = finishing[0].argv()
-    assert Path(argv[0]).name == 'chrt' and argv[1:3] == ['--fifo', '20']
-    assert Path(argv[3]).name == 'compose' and argv[4:6] == ['--nodes', 'master_plant,operator']
-
-
 def test_nice_sets_the_process_and_its_autogroup():
     _, finishing = B.graph_specs(PARAMS, 'per-node', 'events', nice=-5)
     argv = finishing[0].argv()

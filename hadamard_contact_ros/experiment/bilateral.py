@@ -77,16 +77,16 @@ def recorder_spec(bag: Path, storage: str) -> NodeSpec:
                                 [t for t in T.TYPES if t not in (T.MASTER_STATE, T.SLAVE_STATE, T.CLOCK_TOPIC)])
 
 
-def graph_specs(params_file: Path, processes: str, executor: str, realtime_priority: int = 0, nice: int = 0
+def graph_specs(params_file: Path, processes: str, executor: str, nice: int = 0
                 ) -> tuple[list[NodeSpec], list[NodeSpec]]:
     """(answering, finishing) processes of the graph, in start order (see the module doc)."""
     groups = P.groups(processes, SIDES, ONE)
-    specs = [P.spec_of(g, params_file, executor, EXECUTABLES, realtime_priority, nice) for g in groups]
+    specs = [P.spec_of(g, params_file, executor, EXECUTABLES, nice) for g in groups]
     return P.split(specs, groups, PLANTS)
 
 
 def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage: str, processes: str,
-              executor: str, timeout: float, realtime_priority: int = 0, nice: int = 0) -> dict[str, Any]:
+              executor: str, timeout: float, nice: int = 0) -> dict[str, Any]:
     """One run of the graph; returns the run summary (raises :class:`ExperimentError`)."""
     sets = sets + [f'bilateral_controller.controller={controller}']
     cfg = load_config(config, parse_overrides(sets))
@@ -96,13 +96,13 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
         raise ExperimentError(f'{bag} exists already; choose another --out')
     params_file = out / 'params.yaml'
     params_file.write_text(yaml.safe_dump(effective_params(config, sets), sort_keys=False))
-    answering, finishing = graph_specs(params_file, processes, executor, realtime_priority, nice)
+    answering, finishing = graph_specs(params_file, processes, executor, nice)
     ran = runner.run_processes(runner.Graph(recorder_spec(bag, storage), answering, finishing), out, timeout)
     loop = ran['loop_wall_time_s']
     return {'controller': controller, 'domain_id': ran['domain_id'], 'steps': cfg.steps,
             'loop_wall_time_s': loop, 'total_wall_time_s': ran['total_wall_time_s'],
             **runner.rates(ran, cfg.steps, cfg.master.ts),
-            'processes': processes, 'realtime_priority': realtime_priority, 'nice': nice, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
+            'processes': processes, 'nice': nice, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -148,7 +148,7 @@ def _run(a: argparse.Namespace) -> int | None:
         where = out if len(a.controller) == 1 else out / name
         print(f'bilateral: running {name} graph -> {where}', flush=True)
         summary = run_graph(a.config, name, sets, where, a.storage, a.processes, a.executor, a.timeout,
-                             a.realtime_priority, a.nice)
+                             a.nice)
         (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
         seen: dict[str, int] = {}
         run = run_from_bag(where / 'bag', hold=a.timing == 'free_running', conflicts='first', report=seen)

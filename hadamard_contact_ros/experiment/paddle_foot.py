@@ -94,10 +94,9 @@ def effective_sections(config: Path, sets: list[str]) -> dict[str, dict[str, Any
 
 
 def graph_of(params_file: Path, bag: Path, storage: str, processes: str, executor: str,
-             realtime_priority: int = 0, nice: int = 0) -> runner.Graph:
+             nice: int = 0) -> runner.Graph:
     groups = P.groups(processes, SIDES, ALL_IN_ONE)
-    specs = [P.spec_of(g, params_file, executor, {CONTROLLER: CONTROLLER, PLANT: PLANT}, realtime_priority,
-                       nice)
+    specs = [P.spec_of(g, params_file, executor, {CONTROLLER: CONTROLLER, PLANT: PLANT}, nice)
              for g in groups]
     answering, finishing = P.split(specs, groups, (PLANT,))
     # The recorder waits for the controller's outputs only when the controller runs before the plant.
@@ -106,7 +105,7 @@ def graph_of(params_file: Path, bag: Path, storage: str, processes: str, executo
 
 
 def run_graph(config: Path, sets: list[str], out: Path, storage: str, processes: str, executor: str,
-              timeout: float, realtime_priority: int = 0, nice: int = 0) -> dict[str, Any]:
+              timeout: float, nice: int = 0) -> dict[str, Any]:
     """One run of the graph into ``out``; returns the run summary (raises :class:`ExperimentError`)."""
     sections = effective_sections(config, sets)
     cfg = config_of(sections)
@@ -116,13 +115,13 @@ def run_graph(config: Path, sets: list[str], out: Path, storage: str, processes:
         raise ExperimentError(f'{bag} exists already; choose another --out')
     params_file = out / 'params.yaml'
     params_file.write_text(yaml.safe_dump(params_document(sections), sort_keys=False))
-    ran = runner.run_processes(graph_of(params_file, bag, storage, processes, executor, realtime_priority, nice), out, timeout)
+    ran = runner.run_processes(graph_of(params_file, bag, storage, processes, executor, nice), out, timeout)
     steps = int(round(WalkingPattern(cfg.walking).duration / cfg.plant.control_period))
     loop = ran['loop_wall_time_s']
     return {'icem': cfg.controller.icem, 'terrain': cfg.terrain.terrain, 'domain_id': ran['domain_id'],
             'steps': steps, 'loop_wall_time_s': loop, 'total_wall_time_s': ran['total_wall_time_s'],
             **runner.rates(ran, steps, cfg.plant.control_period),
-            'processes': processes, 'realtime_priority': realtime_priority, 'nice': nice, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
+            'processes': processes, 'nice': nice, 'executor': executor, 'storage': storage, 'commands': ran['commands']}
 
 
 def summary_line(name: str, s: dict[str, Any]) -> str:
@@ -181,7 +180,7 @@ def _run(a: argparse.Namespace) -> int:
         where = out if len(modes) == 1 else out / name
         print(f'paddle_foot: running the {name} graph -> {where}', flush=True)
         summary = run_graph(a.config, sets, where, a.storage, a.processes, a.executor, a.timeout,
-                             a.realtime_priority, a.nice)
+                             a.nice)
         (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
         seen: dict[str, int] = {}
         r = result_from_bag(where / 'bag', conflicts='first', report=seen)

@@ -46,20 +46,18 @@ def groups(processes: str, sides: Mapping[str, Sequence[str]], one: str) -> list
 
 
 def spec_of(group: Group, params_file: Path, executor: str, executables: Mapping[str, str],
-            realtime_priority: int = 0, nice: int = 0) -> NodeSpec:
+            nice: int = 0) -> NodeSpec:
     """The command of one process: a node's own executable, or ``compose --nodes a,b,...``.
 
-    ``realtime_priority > 0``: under ``chrt --fifo`` at that priority (every thread of the process, the
-    middleware's too; needs root or ``CAP_SYS_NICE``). ``nice``: the process's nice value and its
-    autogroup's (with autogroup scheduling, Linux's default, a process's nice weighs only within its
-    session, and the supervisor starts each node process as a session of its own)."""
+    ``nice``: the process's nice value and its autogroup's (with autogroup scheduling, Linux's default, a
+    process's nice weighs only within its session, and the supervisor starts each node process as a
+    session of its own). Not offered: ``SCHED_FIFO`` for the node processes; measured, a Fast DDS thread
+    (``dds.asyn``) then spins on a reader at normal priority (the recorder) and the run never ends."""
     pre = ['--executor', executor]
     single = len(group.nodes) == 1 and group.name == group.nodes[0]
     exe = executables[group.name] if single else COMPOSE
     if not single:
         pre = ['--nodes', ','.join(group.nodes), *pre]
-    if realtime_priority > 0:
-        pre, exe = ['--fifo', str(realtime_priority), executable(exe), *pre], 'chrt'
     if nice != 0:
         script = f'echo {nice} > /proc/self/autogroup; exec nice -n {nice} "$0" "$@"'
         pre, exe = ['-c', script, executable(exe), *pre], 'sh'
@@ -74,17 +72,13 @@ def split(specs: Sequence[NodeSpec], groups_: Sequence[Group], finishing_nodes: 
 
 
 def add_arguments(ap: argparse.ArgumentParser, sides: Mapping[str, Sequence[str]]) -> None:
-    """``--processes``, ``--all-in-one`` (its alias for ``one``), ``--realtime-priority`` and ``--nice``."""
+    """``--processes``, ``--all-in-one`` (its alias for ``one``) and ``--nice`` of a runner."""
     listing = '; '.join(f'{side}: {", ".join(nodes)}' for side, nodes in sides.items())
     ap.add_argument('--processes', choices=PROCESSES, default='per-node',
                     help=f'every node its own process, one per side ({listing}), or one for all (the '
                     f'recorder apart)')
     ap.add_argument('--all-in-one', dest='processes', action='store_const', const='one',
                     help='the same as --processes one')
-    ap.add_argument('--realtime-priority', type=int, default=0, choices=range(0, 99), metavar='0..98',
-                    help='run every node process under SCHED_FIFO at this priority (chrt --fifo; needs root '
-                    'or CAP_SYS_NICE; see docs/benchmarks.md before using it on a shared machine); 0 = normal '
-                    'scheduling')
     ap.add_argument('--nice', type=int, default=0, choices=range(-20, 20), metavar='-20..19',
                     help='the node processes\' CPU weight: their nice value and their autogroup\'s (each node '
                     'process is a session of its own; negative values need root); 0 = unchanged')
