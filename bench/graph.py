@@ -78,8 +78,9 @@ def run(mode: str = 'lockstep', duration: float = 3.0, executor: str = 'events',
                     'storage': storage if record else None}
     with DomainLease() as lease:
         sup = Supervisor(out / 'logs', lease.env())
-        specs = B.graph_specs(params_file, all_in_one, executor)
-        finishing = ('bilateral_graph',) if all_in_one else PLANTS
+        answering, finishing_specs = B.graph_specs(params_file, 'one' if all_in_one else 'per-node', executor)
+        specs = answering + finishing_specs
+        finishing = tuple(s.name for s in finishing_specs)
         try:
             if record:
                 sup.start(B.RECORDER, B.recorder_spec(out / 'bag', storage).argv())

@@ -10,16 +10,17 @@ graph having started) it exits 3, naming the missing inputs.
 Optional pacing (``real_time_factor > 0``) sleeps to the wall clock.
 
 Free-running: the plant's clock (:mod:`hadamard_contact_ros.ros.ticker`, ``free_running_clock``) steps it
-every ``Ts / real_time_factor`` (1 if 0) with the latest input of each kind (zero-order hold); inputs not stamped with the current step are counted as late, inputs
-stamped more than 1 s beyond the plant's step are refused. Watchdog: an input with a safe value (the
+every ``Ts / real_time_factor`` (1 if 0) with the latest input of each kind (zero-order hold); inputs not
+stamped with the current step are counted as late, inputs stamped more than 1 s beyond the plant's step
+are refused. Watchdog: an input with a safe value (the
 actuator command: zero force) of which nothing has arrived for ``command_timeout`` (simulated seconds, i.e.
 ``command_timeout / real_time_factor`` of wall time, as a hardware watchdog counts) is replaced by the safe
-value until a fresh one arrives; the trip and the recovery are logged and counted. Loop latency: for each
-fresh input that answers the plant's own state (:attr:`Input.answers_state`), the wall time from publishing
-the state of the stamp's step to the step that applies it (:mod:`hadamard_contact_ros.lockstep.latency`),
-on ``/diagnostics`` and in the timing summary. (By arrival, not by
+value until a fresh one arrives; the trip and the recovery are logged and counted. (By arrival, not by
 stamp: free-running plants tick on their own timers, so a command's stamp, the step of the state the
-controller answered, is not the receiving plant's step.)
+controller answered, is not the receiving plant's step.) Loop latency: for each fresh input that answers
+the plant's own state (:attr:`Input.answers_state`), the wall time from publishing the state of the
+stamp's step to the step that applies it (:mod:`hadamard_contact_ros.lockstep.latency`), on
+``/diagnostics`` and in the timing summary.
 
 Fault counters go to ``/diagnostics`` at 1 Hz and to the log when the run ends.
 
