@@ -60,11 +60,11 @@ def node_list(text: str) -> tuple[str, ...]:
 def main(argv: Sequence[str] | None = None, default: tuple[str, ...] | None = None, prog: str = 'compose') -> None:
     argv = list(sys.argv if argv is None else argv)
 
-    def options(parser: argparse.ArgumentParser) -> None:
-        parser.add_argument('--nodes', type=node_list, required=default is None, default=default,
+    def options(parser: argparse.ArgumentParser, required: bool = default is None) -> None:
+        parser.add_argument('--nodes', type=node_list, required=required, default=default,
                             help='node names, comma separated: ' + ', '.join(NODES))
     pre = argparse.ArgumentParser(prog=prog, add_help=False)
-    options(pre)
+    options(pre, required=False)  # the full parser (in run) gives --help and the usage errors
     known, _ = pre.parse_known_args(list(remove_ros_args(argv))[1:])
     sys.exit(run([factory(n) for n in known.nodes or ()], argv=argv, prog=prog, extra=options))
 

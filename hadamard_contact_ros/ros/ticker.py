@@ -12,10 +12,10 @@ Two mechanisms (the plant's ``free_running_clock`` parameter):
   the same instants (as one hardware clock would), on two hosts too as far as their clocks agree: with
   independent phases the controller's answer to one plant would wait for the other plant's next state.
   Real-time scheduling of this thread alone (``SCHED_FIFO``, as ``ros2_control``'s controller manager
-  does) is not offered: measured, it made the loop worse (the clock stepped on time while the executor
-  thread that delivers the inputs, at normal priority, fell behind: loop latency ~1 s). The whole process
-  under ``SCHED_FIFO`` held the rate under load in 5 s runs, but in 60 s runs Fast DDS's ``dds.asyn``
-  thread spun at real-time priority and the run never ended (docs/benchmarks.md).
+  does) is not offered: measured, it makes the loop worse (the clock steps on time while the executor
+  thread that delivers the inputs, at normal priority, falls behind: loop latency ~1 s). The whole process
+  under ``SCHED_FIFO`` holds the rate under load in 5 s runs, but in 60 s runs Fast DDS's ``dds.asyn``
+  thread spins at real-time priority and the run does not end (docs/benchmarks.md).
 * ``timer``: an rclpy timer on the steady clock, dispatched by the node's executor with everything else
   (a late dispatch fires the missed periods back to back).
 
