@@ -48,6 +48,7 @@ def _nodes_on_fake_clock(monkeypatch, ros_args, make: Callable[[], tuple] = _bil
     clock = FakeTime()
     import hadamard_contact_ros.ros.plant_base as pb
     monkeypatch.setattr(pb.time, 'monotonic', clock.monotonic)
+    monkeypatch.setattr(pb.Ticker, 'start', lambda self: None)  # the test steps the plant itself
     ctx = rclpy.Context()
     rclpy.init(args=['--ros-args', *ros_args], context=ctx)
     import rclpy.node as rn
@@ -59,17 +60,18 @@ def _nodes_on_fake_clock(monkeypatch, ros_args, make: Callable[[], tuple] = _bil
 
     monkeypatch.setattr(rn.Node, '__init__', init_in_ctx)
     nodes = make()
+    monkeypatch.setattr(rn.Node, '__init__', orig_init)
+    for node in nodes:  # managed nodes: configure and activate them as a runner would
+        node.trigger_configure()
     # The test hands messages to the callbacks; each input topic has one publisher, as in a graph.
     feeder = rclpy.create_node('test_feeder', context=ctx)
     topics = {s.topic_name: s.msg_type for n in nodes for s in n.subscriptions}
     for topic, msg_type in topics.items():
         if not nodes[0].count_publishers(topic):
             feeder.create_publisher(msg_type, topic, 10)
-    nodes = (*nodes, feeder)
-    monkeypatch.setattr(rn.Node, '__init__', orig_init)
-    for node in nodes:  # managed nodes: configure and activate them as a runner would
-        node.trigger_configure()
+    for node in nodes:
         node.trigger_activate()
+    nodes = (*nodes, feeder)
     plant = nodes[0]
     plant._ready_to_start = lambda: []
     plant._start_gate()

@@ -1,11 +1,17 @@
 """The bilateral experiment as a graph of processes (``experiments/bilateral.sh`` calls this).
 
     python -m hadamard_contact_ros.experiment.bilateral [--controller modal[,position_symmetric,...]]
-        [--out DIR] [--duration SEC] [--storage mcap|sqlite3] [--offline] [--all-in-one]
+        [--out DIR] [--duration SEC] [--storage mcap|sqlite3] [--offline] [--processes per-node|per-side|one]
         [--executor events|single] [--timing lockstep|free_running] [--real-time-factor R]
         [--config FILE] [--set NODE.PARAM=VALUE ...] [--timeout SEC] [--start-timeout SEC]
         [--allow-faults] [--max-stale-share F]
         [--side master|slave --domain-id N [--discovery subnet|localhost] [--peer-timeout SEC]]
+
+Processes (``--processes``, :mod:`hadamard_contact_ros.experiment.processes`): ``per-node`` (default), every
+node its own; ``per-side``, the master side (``master_plant``, ``operator``) in one, the slave side
+(``bilateral_controller``, which :mod:`hadamard_contact_ros.bilateral.channel` puts there, ``environment``,
+``slave_plant``) in another (:data:`SIDES`); ``one`` (``--all-in-one``), every node in ``bilateral_graph``.
+The recorder is always a process of its own.
 
 Per controller: a domain of its own; ``bag_recorder`` and every node start, and the managed start
 (:mod:`hadamard_contact_ros.experiment.runner`) configures ``bilateral_controller``, ``operator``,
@@ -37,6 +43,7 @@ from hadamard_contact_ros.bilateral.bag_io import run_from_bag
 from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, NODES, load_config, parse_overrides
 from hadamard_contact_ros.bilateral.offline import check_steps, run_offline
 from hadamard_contact_ros.bilateral.report import report_comparison, report_run
+from hadamard_contact_ros.experiment import processes as P
 from hadamard_contact_ros.experiment import runner, sides, verdict
 from hadamard_contact_ros.experiment.cli_args import (
     Parser,
@@ -56,6 +63,11 @@ RESPONDERS = ('bilateral_controller', 'operator', 'environment')
 RECORDER = runner.RECORDER
 EXECUTABLES = {'master_plant': 'master_plant', 'slave_plant': 'slave_plant', 'operator': 'operator',
                'environment': 'environment', 'bilateral_controller': 'bilateral_controller'}
+SIDES = {'master': ('master_plant', 'operator'),
+         'slave': ('bilateral_controller', 'environment', 'slave_plant')}
+"""Side -> its nodes in start order: the master with the operator's hand; the slave with the environment and
+the controller (the channel's delays are between the master side and the controller)."""
+ONE = 'bilateral_graph'
 EXPECTED_PUBLISHERS = tuple(f'{topic}={node}' for topic, node in (
     (T.MASTER_STATE, 'master_plant'), (T.SLAVE_STATE, 'slave_plant'), (T.MASTER_FORCE, 'operator'),
     (T.SLAVE_FORCE, 'environment'), (T.MASTER_COMMAND, 'bilateral_controller'),
@@ -91,17 +103,18 @@ def recorder_spec(bag: Path, storage: str) -> NodeSpec:
                                 [t for t in T.TYPES if t not in (T.MASTER_STATE, T.SLAVE_STATE, T.CLOCK_TOPIC)])
 
 
-def graph_specs(params_file: Path, all_in_one: bool, executor: str) -> list[NodeSpec]:
-    pre = ['--executor', executor]
-    if all_in_one:
-        return [NodeSpec('bilateral_graph', 'bilateral_graph', params_file=params_file, pre_args=pre,
-                         rename=False)]
-    return [NodeSpec(name, EXECUTABLES[name], params_file=params_file, pre_args=pre) for name in RESPONDERS + PLANTS]
+def graph_specs(params_file: Path, processes: str, executor: str, nice: int = 0
+                ) -> tuple[list[NodeSpec], list[NodeSpec]]:
+    """(answering, finishing) processes of the graph, in start order (see the module doc)."""
+    groups = P.groups(processes, SIDES, ONE)
+    specs = [P.spec_of(g, params_file, executor, EXECUTABLES, nice) for g in groups]
+    return P.split(specs, groups, PLANTS)
 
 
-def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage: str, all_in_one: bool,
+def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage: str, processes: str,
               executor: str, timeout: float, start_timeout: float = runner.START_TIMEOUT,
-              max_stale_share: float = runner.MAX_STALE_SHARE, side: sides.Side | None = None) -> dict[str, Any]:
+              max_stale_share: float = runner.MAX_STALE_SHARE, side: sides.Side | None = None,
+              nice: int = 0) -> dict[str, Any]:
     """One run of the graph; returns the run summary (raises :class:`ExperimentError`)."""
     sets = sets + [f'bilateral_controller.controller={controller}']
     cfg = load_config(config, parse_overrides(sets))
@@ -115,11 +128,10 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
     plant = params['master_plant']['ros__parameters']
     free = plant.get('timing') == 'free_running'
     period = cfg.master.ts / (plant.get('real_time_factor') or 1.0)
-    specs = graph_specs(params_file, all_in_one, executor)
-    answering = [s for s in specs if s.name not in PLANTS and not all_in_one]
-    finishing = [s for s in specs if s.name in PLANTS or all_in_one]
-    if side is not None:
-        ran = sides.run_side(side, specs, recorder_spec(bag, storage), out, timeout, cfg.steps, cfg.master.ts)
+    answering, finishing = graph_specs(params_file, processes, executor, nice)
+    if side is not None:  # (every node its own process: sides.run_side starts them one by one)
+        ran = sides.run_side(side, answering + finishing, recorder_spec(bag, storage), out, timeout, cfg.steps,
+                             cfg.master.ts)
     else:
         graph = runner.Graph(recorder_spec(bag, storage), answering, finishing, responders=list(RESPONDERS),
                              plants=list(PLANTS))
@@ -131,8 +143,8 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
             **runner.rates(ran, cfg.steps, cfg.master.ts),
             # (a side run judges its own link and watchdog: sides.run_side)
             **(runner.validity_of(ran, PLANTS, period, free, max_stale_share) if side is None else {}),
-            'counters': ran.get('counters', {}), 'all_in_one': all_in_one, 'executor': executor, 'storage': storage,
-            'commands': ran['commands']}
+            'counters': ran.get('counters', {}), 'processes': processes, 'nice': nice, 'executor': executor,
+            'storage': storage, 'commands': ran['commands']}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -144,7 +156,6 @@ def main(argv: list[str] | None = None) -> None:
     add_common_args(ap, config=DEFAULT_CONFIG, set_metavar='NODE.PARAM=VALUE',
                     set_help='any parameter, e.g. environment.stiffness=8000',
                     offline_help='run `simulate` instead of the node graph',
-                    all_in_one_help='all nodes in one process, one executor',
                     real_time_help='pace to the wall clock (lockstep) or the timer speed-up (free running)')
     ap.add_argument('--side', choices=sides.SIDES, default=None,
                     help='run one side only; the other runs on another host (docs/two_hosts.md)')
@@ -154,14 +165,15 @@ def main(argv: list[str] | None = None) -> None:
                     help='with --side: discovery range (default: ROS_AUTOMATIC_DISCOVERY_RANGE, else subnet)')
     ap.add_argument('--peer-timeout', type=positive_float, default=120.0,
                     help='with --side: wall seconds to wait for the other side')
+    P.add_arguments(ap, SIDES)
     runner.add_start_options(ap)
     a = ap.parse_args(argv)
     a.side_run = None
     if a.side is None and (a.domain_id is not None or a.discovery is not None):
         ap.error('--domain-id and --discovery are for a --side run (a normal run leases a domain of its own)')
     if a.side is not None:
-        if a.offline or a.all_in_one or len(a.controller) > 1:
-            ap.error('--side runs one controller as separate node processes (no --offline, --all-in-one)')
+        if a.offline or a.processes != 'per-node' or len(a.controller) > 1:
+            ap.error('--side runs one controller as separate node processes (no --offline, --processes)')
         try:
             a.side_run = sides.resolve(a.side, a.domain_id, a.discovery, a.peer_timeout, dict(os.environ))
         except ValueError as e:
@@ -193,8 +205,8 @@ def _run(a: argparse.Namespace) -> int | None:
     for name in a.controller:
         where = out if len(a.controller) == 1 else out / name
         print(f'bilateral: running {name} graph -> {where}', flush=True)
-        summary = run_graph(a.config, name, sets, where, a.storage, a.all_in_one, a.executor, a.timeout,
-                            a.start_timeout, a.max_stale_share, a.side_run)
+        summary = run_graph(a.config, name, sets, where, a.storage, a.processes, a.executor, a.timeout,
+                            a.start_timeout, a.max_stale_share, a.side_run, a.nice)
         (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
         if a.side == 'master':
             print(f'bilateral: master side: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} '

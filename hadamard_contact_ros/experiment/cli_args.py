@@ -69,13 +69,13 @@ def controllers_arg(text: str) -> list[str]:
 
 
 def add_common_args(ap: argparse.ArgumentParser, *, config: Path, set_metavar: str, set_help: str,
-                    offline_help: str, all_in_one_help: str, real_time_help: str) -> None:
+                    offline_help: str, real_time_help: str) -> None:
     """The options every experiment runner has: output, storage, offline or graph, executor, pacing,
-    params file, overrides and the run's wall-time limit."""
+    params file, overrides and the run's wall-time limit (the process layout:
+    :func:`hadamard_contact_ros.experiment.processes.add_arguments`)."""
     ap.add_argument('--out', type=Path, default=None, help='output folder (default: a new one under runs/)')
     ap.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     ap.add_argument('--offline', action='store_true', help=offline_help)
-    ap.add_argument('--all-in-one', action='store_true', help=all_in_one_help)
     ap.add_argument('--executor', choices=('events', 'single'), default='events')
     ap.add_argument('--real-time-factor', type=float, default=None, help=real_time_help)
     ap.add_argument('--config', type=Path, default=config)

@@ -2,7 +2,8 @@
 
     python -m hadamard_contact_ros.experiment.paddle_foot [--icem true|false|both]
         [--terrain flat|height_error|slope_lateral|slope_longitudinal|bump|random] [--steps N] [--seed S]
-        [--out DIR] [--storage mcap|sqlite3] [--offline] [--all-in-one] [--executor events|single]
+        [--out DIR] [--storage mcap|sqlite3] [--offline] [--processes per-node|per-side|one]
+        [--executor events|single]
         [--real-time-factor R] [--config FILE] [--set [NODE.]GROUP.NAME=VALUE ...] [--timeout SEC]
         [--start-timeout SEC] [--allow-faults] [--max-stale-share F]
 
@@ -21,6 +22,11 @@ Outputs: ``DIR/params.yaml`` (the effective params file every node was given), `
 ``DIR/logs/*.log``, ``DIR/run.json``; with ``--icem both`` also ``DIR/metrics.json`` with both runs and
 ``DIR/figures/landing<j>_compare.png``. ``--offline`` runs ``simulate --system paddle_foot`` instead, with
 the same outputs (its bag written from the offline run).
+
+Processes (``--processes``, :mod:`hadamard_contact_ros.experiment.processes`): the paddle foot's two sides
+(:data:`SIDES`) are the controller (``icem_controller``, the robot's computer) and the robot
+(``paddle_foot_plant``: both feet, their sensors and the ground), one node each, so ``per-side`` is
+``per-node`` with the processes named by side; ``one`` (``--all-in-one``): both in ``paddle_foot_graph``.
 """
 
 from __future__ import annotations
@@ -32,11 +38,11 @@ from typing import Any
 
 import yaml
 
+from hadamard_contact_ros.experiment import processes as P
 from hadamard_contact_ros.experiment import runner, verdict
 from hadamard_contact_ros.experiment.cli_args import Parser, add_common_args, default_out, out_problem, usage_error
 from hadamard_contact_ros.experiment.cli_args import foot_run_sets as run_sets
 from hadamard_contact_ros.experiment.errors import ExperimentError
-from hadamard_contact_ros.experiment.graph import NodeSpec
 from hadamard_contact_ros.foot import topics as T
 from hadamard_contact_ros.foot.analysis import label_of, report_comparison, report_result, summary_line
 from hadamard_contact_ros.foot.bag_io import result_from_bag
@@ -56,22 +62,24 @@ from hadamard_contact_ros.foot.params import TERRAINS
 from hadamard_contact_ros.foot.walking import WalkingPattern
 
 ALL_IN_ONE = 'paddle_foot_graph'
+SIDES = {'controller': (CONTROLLER,), 'robot': (PLANT,)}
+"""Side -> its nodes in start order (see the module doc)."""
 
 
-def graph_of(params_file: Path, bag: Path, storage: str, all_in_one: bool, executor: str) -> runner.Graph:
-    pre = ['--executor', executor]
-    if all_in_one:
-        rec = runner.recorder_spec(bag, storage, list(T.TYPES), [])
-        return runner.Graph(rec, [], [NodeSpec(ALL_IN_ONE, ALL_IN_ONE, params_file=params_file, pre_args=pre,
-                                               rename=False)], responders=[CONTROLLER], plants=[PLANT])
-    rec = runner.recorder_spec(bag, storage, list(T.TYPES), list(T.CONTROLLER_TOPICS))
-    return runner.Graph(rec, [NodeSpec(CONTROLLER, CONTROLLER, params_file=params_file, pre_args=pre)],
-                        [NodeSpec(PLANT, PLANT, params_file=params_file, pre_args=pre)])
+def graph_of(params_file: Path, bag: Path, storage: str, processes: str, executor: str,
+             nice: int = 0) -> runner.Graph:
+    groups = P.groups(processes, SIDES, ALL_IN_ONE)
+    specs = [P.spec_of(g, params_file, executor, {CONTROLLER: CONTROLLER, PLANT: PLANT}, nice)
+             for g in groups]
+    answering, finishing = P.split(specs, groups, (PLANT,))
+    # The recorder waits for the controller's outputs only when the controller runs before the plant.
+    rec = runner.recorder_spec(bag, storage, list(T.TYPES), list(T.CONTROLLER_TOPICS) if answering else [])
+    return runner.Graph(rec, answering, finishing, responders=[CONTROLLER], plants=[PLANT])
 
 
-def run_graph(config: Path, sets: list[str], out: Path, storage: str, all_in_one: bool, executor: str,
+def run_graph(config: Path, sets: list[str], out: Path, storage: str, processes: str, executor: str,
               timeout: float, start_timeout: float = runner.START_TIMEOUT,
-              max_stale_share: float = runner.MAX_STALE_SHARE) -> dict[str, Any]:
+              max_stale_share: float = runner.MAX_STALE_SHARE, nice: int = 0) -> dict[str, Any]:
     """One run of the graph into ``out``; returns the run summary (raises :class:`ExperimentError`)."""
     sections = effective_sections(config, sets)
     cfg = config_of(sections)
@@ -81,7 +89,7 @@ def run_graph(config: Path, sets: list[str], out: Path, storage: str, all_in_one
         raise ExperimentError(f'{bag} exists already; choose another --out')
     params_file = out / 'params.yaml'
     params_file.write_text(yaml.safe_dump(params_document(sections), sort_keys=False))
-    ran = runner.run_processes(graph_of(params_file, bag, storage, all_in_one, executor), out, timeout,
+    ran = runner.run_processes(graph_of(params_file, bag, storage, processes, executor, nice), out, timeout,
                                start_timeout)
     steps = int(round(WalkingPattern(cfg.walking).duration / cfg.plant.control_period))
     period = cfg.plant.control_period / (sections[PLANT].get('real_time_factor') or 1.0)  # wall s per step
@@ -91,8 +99,8 @@ def run_graph(config: Path, sets: list[str], out: Path, storage: str, all_in_one
             **runner.rates(ran, steps, cfg.plant.control_period),
             **runner.validity_of(ran, [PLANT], period, sections[PLANT].get('timing') == 'free_running',
                                  max_stale_share),
-            'counters': ran['counters'], 'all_in_one': all_in_one, 'executor': executor, 'storage': storage,
-            'commands': ran['commands']}
+            'counters': ran['counters'], 'processes': processes, 'nice': nice, 'executor': executor,
+            'storage': storage, 'commands': ran['commands']}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -106,9 +114,9 @@ def parser() -> argparse.ArgumentParser:
     add_common_args(ap, config=DEFAULT_CONFIG, set_metavar='[NODE.]GROUP.NAME=VALUE',
                     set_help='any parameter, e.g. controller.kp=3000 or paddle_foot_plant.stall_timeout=60.0',
                     offline_help='run `simulate --system paddle_foot` instead',
-                    all_in_one_help='both nodes in one process, one executor',
                     real_time_help='pace the plant to the wall clock')
     ap.add_argument('--no-figures', action='store_true', help='only the bag and metrics.json')
+    P.add_arguments(ap, SIDES)
     runner.add_start_options(ap)
     return ap
 
@@ -137,8 +145,8 @@ def _run(a: argparse.Namespace) -> int:
         name = 'icem' if icem else 'baseline'
         where = out if len(modes) == 1 else out / name
         print(f'paddle_foot: running the {name} graph -> {where}', flush=True)
-        summary = run_graph(a.config, sets, where, a.storage, a.all_in_one, a.executor, a.timeout,
-                            a.start_timeout, a.max_stale_share)
+        summary = run_graph(a.config, sets, where, a.storage, a.processes, a.executor, a.timeout,
+                            a.start_timeout, a.max_stale_share, a.nice)
         (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
         free = effective_sections(a.config, sets)[PLANT].get('timing') == 'free_running'
         r, seen = verdict.read_run('paddle_foot', where, lambda rep: result_from_bag(

@@ -241,9 +241,15 @@ def rates(ran: dict[str, Any], steps: int, ts: float) -> dict[str, Any]:
 
 def loop_timing(logs: list[Path]) -> dict[str, Any] | None:
     """The plants' own timing summary (the ``timing {...}`` line each logs when it finishes): steps/s of
-    the loop itself, without start-up and discovery; the slowest plant's if there are several."""
-    rated = [t for t in node_lines(logs, 'timing').values() if t.get('steps_per_s')]
-    return min(rated, key=lambda t: t['steps_per_s']) if rated else None
+    the loop itself, without start-up and discovery; the slowest plant's if there are several, with every
+    plant's under ``plants`` (node name -> summary: free-running, its stale steps, step period and loop
+    latency per input, :meth:`hadamard_contact_ros.ros.plant_base.SteppedPlantNode.timing_summary`). A log
+    may hold several plants (nodes composed in one process)."""
+    found = node_lines(logs, 'timing')
+    rated = [t for t in found.values() if t.get('steps_per_s')]
+    if not rated:
+        return None
+    return {**min(rated, key=lambda t: t['steps_per_s']), 'plants': found}
 
 
 def watch(sup: Supervisor, finishing: tuple[str, ...], timeout: float) -> None:

@@ -40,6 +40,9 @@ class LoopParams:
     start_time: float = param(0.0, 'system time (s since the epoch) at which step 0 begins, set before '
                               'activate so that every plant of a run starts at the same instant; 0 = as soon '
                               'as active and connected', unit='s', low=0.0, high=1e11)
+    free_running_clock: str = param('thread', 'free_running: what paces the steps; thread: a thread of its own '
+                                    'sleeping to absolute deadlines on a grid shared by every plant; timer: an '
+                                    'rclpy timer in the executor', choices=('thread', 'timer'), read_only=True)
     start_timeout: float = param(60.0, 'wall time to wait for inputs and subscribers before step 0, '
                                  'and for the inputs of step 0 (exit code 3); 0 = wait forever', unit='s', low=0.0, high=1e6, read_only=True)
 

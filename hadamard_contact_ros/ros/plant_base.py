@@ -17,7 +17,7 @@ re-publishes its state when a new reader appears (a restarted node) or after ``r
 graph having started) it exits 3, naming the missing inputs.
 Optional pacing (``real_time_factor > 0``) sleeps to the wall clock.
 
-Free-running: a wall-clock timer steps the plant every ``Ts / real_time_factor`` (1 if 0) with the latest
+Free-running: the plant's clock (:mod:`hadamard_contact_ros.ros.ticker`, ``free_running_clock``) steps it every ``Ts / real_time_factor`` (1 if 0) with the latest
 input of each kind (zero-order hold); ticks without anything new are counted as late. An input is for the
 step it is stamped with or the next few: at step ``n`` a stamp ``k`` is taken if ``k <= n + max_lead_steps``
 and ``k`` is newer than the input held, else refused as ``future`` / ``stale``
@@ -25,6 +25,9 @@ and ``k`` is newer than the input held, else refused as ``future`` / ``stale``
 actuator command: zero force) whose held stamp is older than ``command_timeout``, ``(n - k) Ts`` in
 simulated seconds, is replaced by the safe value until a fresh one arrives (a command older than that is
 refused as ``stale``); the trip and the recovery are logged and counted.
+Loop latency: for each fresh input that answers the plant's own state (:attr:`Input.answers_state`), the
+wall time from publishing the state of the stamp's step to the step that applies it
+(:mod:`hadamard_contact_ros.lockstep.latency`), on ``/diagnostics`` and in the timing summary.
 
 Every input topic is taken from one publisher (:mod:`hadamard_contact_ros.ros.input_guard`): messages
 that arrive while another is matched are refused (``foreign_publisher``); with ``expected_publishers`` set
@@ -53,6 +56,7 @@ from std_srvs.srv import Trigger
 from hadamard_contact_ros.lockstep.admission import FreeWindow, Pin, Stamp, timeout_steps
 from hadamard_contact_ros.lockstep.barrier import Offer, StepBarrier
 from hadamard_contact_ros.lockstep.grid import period_ns
+from hadamard_contact_ros.lockstep.latency import StepLatency
 from hadamard_contact_ros.lockstep.params import LoopParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.diagnostics import Diagnostics, summary
@@ -61,6 +65,7 @@ from hadamard_contact_ros.ros.managed import ManagedNode
 from hadamard_contact_ros.ros.messages import ClockWriter, Rejected, decoder, step_of
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.throttle import ThrottledLog
+from hadamard_contact_ros.ros.ticker import Ticker
 
 EXIT_STALLED = 3
 START_EARLY = 0.02
@@ -79,6 +84,9 @@ class Input:
     safe: Any = None
     """Free-running watchdog: the value used while this input is older than ``command_timeout``
     (None: no watchdog on this input)."""
+    answers_state: bool = True
+    """The input answers this plant's own state (its stamp is the step of that state), so the time from
+    publishing the state to applying the input is the loop latency (free-running statistics)."""
 
     def reader(self, ts_ns: int) -> Callable[[Any], tuple[int, Any]]:
         """``data -> (step, value)`` for this input's subscription: decode, take the step from the stamp,
@@ -164,23 +172,30 @@ class SteppedPlantNode(ManagedNode):
         for t in (self._gate_timer, self._watch_timer):
             if t is not None:
                 t.cancel()
+        if self.ticker is not None:
+            self.ticker.stop()
         self._latest.clear()
         self._fresh.clear()
         self.get_logger().info(f'deactivated at step {self.step}: stepping stopped, held inputs dropped')
 
     def release(self) -> None:
         """Cleanup/shutdown: the timers go with the other entities; a new configure starts from step 0."""
-        self._gate_timer = self._watch_timer = None
+        if self.ticker is not None:
+            self.ticker.stop()
+        self._gate_timer = self._watch_timer = self.ticker = None
         self._started = False
 
     def _resume(self) -> None:
-        if self.done or self._watch_timer is None:
+        free = self.loop.value.timing == 'free_running'
+        if self.done or (self.ticker if free else self._watch_timer) is None:
             return
         self._last_progress = time.monotonic()
         self._wall0 = self._last_progress - self.step * self.ts / (self.loop.value.real_time_factor or 1.0)
-        if self.loop.value.timing != 'free_running':
+        if free:
+            self._start_ticker(self.loop.value)
+        else:
             self._publish(self.step)
-        self._watch_timer.reset()
+            self._watch_timer.reset()
         self.get_logger().info(f'resumed at step {self.step}')
 
     def _on_ready(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
@@ -332,8 +347,7 @@ class SteppedPlantNode(ManagedNode):
         late = f', {(self._first_wall - lp.start_time) * 1e3:.3f} ms after start_time' if lp.start_time > 0 else ''
         self.get_logger().info(f'starting: {self.steps} steps of {self.ts:g} s ({lp.timing}){late}')
         if lp.timing == 'free_running':
-            rtf = lp.real_time_factor or 1.0
-            self._watch_timer = self.create_timer(self.ts / rtf, self._free_tick, clock=self._steady)
+            self._start_ticker(lp)
         else:
             self._watch_timer = self.create_timer(min(0.1, lp.resend_period / 2), self._watch, clock=self._steady)
         if self.steps == 0:
@@ -370,6 +384,8 @@ class SteppedPlantNode(ManagedNode):
         self.get_logger().info('counters ' + json.dumps(self.counters()))
         if self._watch_timer is not None:
             self._watch_timer.cancel()
+        if self.ticker is not None:
+            self.ticker.stop()
         self.done = True
 
     def timing_summary(self) -> dict[str, Any]:
@@ -385,6 +401,9 @@ class SteppedPlantNode(ManagedNode):
             out.update(wall_s=wall, steps_per_s=(len(t) - 1) / wall if wall > 0 else None,
                        period_ms={'median': float(np.median(d)), 'p99': float(np.percentile(d, 99)),
                                   'max': float(d.max()), 'min': float(d.min())})
+        if self.ticker is not None:
+            out.update(self.ticker.summary(), latency={n: s.summary() for n, s in self.latency.items()},
+                       loop_closed=self.loop_closed)
         return out
 
     def _watch(self) -> None:
@@ -430,13 +449,57 @@ class SteppedPlantNode(ManagedNode):
             values[name] = latest[1] if latest is not None else self.hold_value(name)
             if spec.safe is not None and timeout > 0.0:
                 self._watchdog(name, spec, latest, timeout, values)
-        self._fresh.clear()
+        # A swap, not a clear: the clock thread steps while the executor's thread adds arrivals.
+        fresh, self._fresh = self._fresh, set()
+        self._record_latency(fresh)
         self.late_steps += late
         self.advance(values)
         self.barrier.advance()
         self._publish(self.step)
         if self.step >= self.steps:
             self._finish()
+
+    # -- free-running clock and loop latency (the mechanism: :mod:`hadamard_contact_ros.ros.ticker`) ---
+    ticker: Ticker | None = None
+    latency: dict[str, StepLatency] = {}
+    loop_closed: dict[str, int] | None = None
+
+    def _start_ticker(self, lp: LoopParams) -> None:
+        """The free-running clock, at the start or again on a resume (the statistics go on)."""
+        if self.ticker is None:
+            self.latency = {n: StepLatency() for n, s in self.inputs.items() if s.answers_state}
+            self.diagnostics.add(self.latency_values)
+        self.ticker = Ticker(self, int(round(self.ts_ns / (lp.real_time_factor or 1.0))), self._free_tick,
+                             lp.free_running_clock, on_error=self._tick_failed)
+        self.ticker.start()
+
+    def _tick_failed(self, e: BaseException) -> None:
+        self.get_logger().error(f'free-running step {self.step} failed: {e!r}')
+        self.exit_code, self.done = 1, True
+
+    def _record_latency(self, fresh: set[str]) -> None:
+        """Per fresh input that answers this plant's state ``k``: publication of ``k`` -> this step. Also
+        notes the step at which every input had arrived once (the loop closed; steps before it are the
+        start-up's, while the other side still starts)."""
+        now, j, sent = time.monotonic_ns(), self.step, self._step_ns
+        if self.loop_closed is None and len(self._latest) == len(self.inputs):
+            self.loop_closed = {'step': j, 'late_steps_before': self.late_steps}
+        for name in fresh:
+            stats = self.latency.get(name)
+            k = self._latest[name][0]
+            if stats is not None and 0 <= k < len(sent) and k <= j:
+                stats.add(k, j, sent[k], now)
+
+    def latency_values(self) -> dict[str, str]:
+        """``/diagnostics`` values: per input, the loop latency's median / p99 / max (ms) so far."""
+        out = {}
+        for name, s in self.latency.items():
+            m = s.wall.summary_ms()
+            for q in ('median', 'p99', 'max'):
+                out[f'latency_{name}_{q}_ms'] = 'n/a' if m[q] is None else f'{m[q]:.3f}'
+        if self.ticker is not None:
+            out['skipped_periods'] = str(self.ticker.skipped_periods)
+        return out
 
     def _watchdog(self, name: str, spec: Input, latest: tuple[int, Any] | None, timeout: float,
                   values: dict[str, Any]) -> None:
