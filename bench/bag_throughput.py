@@ -16,10 +16,10 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
-from nodes_util import PUBLISHER, PY, recorder, ros_env  # noqa: E402
+from nodes_util import PUBLISHER, PY, recorder, ros_env
 
-from hadamard_contact_ros.bag import bag_info  # noqa: E402
-from hadamard_contact_ros.experiment.domain import DomainLease  # noqa: E402
+from hadamard_contact_ros.bag import bag_info
+from hadamard_contact_ros.experiment.domain import DomainLease
 
 
 def main() -> None:

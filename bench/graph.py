@@ -13,8 +13,8 @@ does); without it, the plants wait for one subscriber less.
 from __future__ import annotations
 
 import argparse
-import os
 import json
+import os
 import shutil
 import sys
 import tempfile

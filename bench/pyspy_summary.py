@@ -14,7 +14,9 @@ def summarize(path: str, top: int = 25) -> str:
     own: Counter[str] = Counter()
     total: Counter[str] = Counter()
     n = 0
-    for line in open(path):
+    with open(path) as f:
+        lines = f.read().splitlines()
+    for line in lines:
         line = line.rstrip('\n')
         if not line:
             continue

@@ -78,9 +78,9 @@ def main(argv=None) -> None:
     sigterm_raises()
     if a.quick:
         a.lockstep_duration, a.free_duration, a.soak_seconds, a.repeat = 2.0, 3.0, 10.0, 1
-    from bench import graph, pingpong, recorder, sim
-
     import numpy as np
+
+    from bench import graph, pingpong, recorder, sim
     summary: dict = {'machine': machine(), 'command': ' '.join(['python -m bench.run_all'] + list(argv or sys.argv[1:]))}
     _say(f"machine: {summary['machine']}")
 
@@ -105,7 +105,6 @@ def main(argv=None) -> None:
     _say(f"floor (events, raw CDR): {floor['events_raw']['round_trips_per_s']:.0f} round trips/s")
     summary['floor'] = floor
     save()
-    f_ev = floor['events']['round_trips_per_s']
 
     # 2./3. lockstep
     lock = {}

@@ -1,5 +1,8 @@
 #!/usr/bin/env python3
-"""Drive managed nodes by hand, in the current ROS domain: scripts/lifecycle.py configure|activate|deactivate|cleanup|get NODE..."""
+"""Drive managed nodes by hand, in the current ROS domain (``scripts/lifecycle.py TRANSITION NODE...``).
+
+Transitions: configure, activate, deactivate, cleanup; ``get`` prints each node's state.
+"""
 import sys
 
 import rclpy

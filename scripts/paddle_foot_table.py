@@ -4,7 +4,8 @@
 
 ``DIR/<terrain>/{baseline,icem}/metrics.json`` as written by
 ``experiments/paddle_foot.sh --icem both --terrain <terrain> --out DIR/<terrain>``. With ``DIR2`` (e.g. the
-``--offline`` runs of the same commands) it also says whether every summary value is the same in both. It prints the full table
+``--offline`` runs of the same commands) it also says whether every summary value is the same in both. It prints the
+full table
 (docs/paddle_foot.md), then the compact one (README.md); ``test/test_docs.py`` checks that both are current.
 """
 
@@ -20,7 +21,8 @@ COLUMNS = [('peak_force_bw', 'peak F / BW', '{:.2f}'), ('impact_force_bw', 'impa
            ('max_corner_force', 'max corner F [N]', '{:.0f}'), ('liftoffs', 'corner lift-offs', '{}'),
            ('cop_excursion', 'CoP excursion', '{:.2f}'), ('tipped', 'tipped landings', '{}'),
            ('alignment_error', 'alignment error at +50 ms [mrad]', '{:.1f}', 1e3),
-           ('settling_roll', 'roll settling [ms]', '{:.0f}', 1e3), ('settling_pitch', 'pitch settling [ms]', '{:.0f}', 1e3),
+           ('settling_roll', 'roll settling [ms]', '{:.0f}', 1e3),
+           ('settling_pitch', 'pitch settling [ms]', '{:.0f}', 1e3),
            ('diverged', 'diverged', '{}')]
 
 
@@ -54,7 +56,8 @@ def render(s: dict[tuple[str, str], dict]) -> str:
     return '\n'.join(rows)
 
 
-COMPACT = [('peak_force_bw', 'peak F/BW'), ('liftoffs', 'corner lift-offs'), ('cop_excursion', 'CoP excursion (1 = edge)'),
+COMPACT = [('peak_force_bw', 'peak F/BW'), ('liftoffs', 'corner lift-offs'),
+           ('cop_excursion', 'CoP excursion (1 = edge)'),
            ('tipped', 'tipped landings'), ('alignment_error', 'alignment error at +50 ms [mrad]')]
 
 

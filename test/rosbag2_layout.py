@@ -27,8 +27,16 @@ from typing import Any
 import yaml
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
-from rosbags.rosbag2.storage_mcap import (Channel, McapWriter, write_channel, write_record, write_string,
-                                          write_uint16, write_uint32, write_uint64)
+from rosbags.rosbag2.storage_mcap import (
+    Channel,
+    McapWriter,
+    write_channel,
+    write_record,
+    write_string,
+    write_uint16,
+    write_uint32,
+    write_uint64,
+)
 from rosbags.typesys import Stores, get_typestore
 
 INFINITE = {'sec': 9223372036, 'nsec': 854775807}

@@ -6,8 +6,16 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hadamard_contact_ros.lockstep.admission import (Endpoint, FreeWindow, Gaps, Pin, PublisherPin, Stamp,
-                                                     expected_of, timeout_steps)
+from hadamard_contact_ros.lockstep.admission import (
+    Endpoint,
+    FreeWindow,
+    Gaps,
+    Pin,
+    PublisherPin,
+    Stamp,
+    expected_of,
+    timeout_steps,
+)
 from hadamard_contact_ros.lockstep.barrier import Offer, Responder
 from hadamard_contact_ros.ros.stamps import step_of_stamp
 

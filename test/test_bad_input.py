@@ -46,12 +46,12 @@ def nodes():
     ctx = rclpy.Context()
     rclpy.init(args=['--ros-args', '--params-file', str(DEFAULT_CONFIG), '-p', f'answer_cache:={CACHE}'],
                context=ctx)
+    import rclpy.node as rn
+
     from hadamard_contact_ros.nodes.bilateral_controller import BilateralControllerNode
     from sim_nodes.environment_node import EnvironmentNode
     from sim_nodes.operator_node import OperatorNode
     from sim_nodes.plant_node import PlantNode
-
-    import rclpy.node as rn
     orig_init = rn.Node.__init__
 
     def init_in_ctx(self, name, *a, **kw):  # the node classes take only their name; give them our context

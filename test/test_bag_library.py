@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -12,9 +11,23 @@ from pathlib import Path
 import pytest
 import yaml
 
-from hadamard_contact_ros.bag import (BagCorruptError, BagExistsError, BagNotFoundError, BagWriteError,
-                                      BagWriter, NotABagError, UnknownStorageError, UnknownTypeError, bag_info,
-                                      deserialize, make_qos, open_bag, read_messages, serialize, type_hash)
+from hadamard_contact_ros.bag import (
+    BagCorruptError,
+    BagExistsError,
+    BagNotFoundError,
+    BagWriteError,
+    BagWriter,
+    NotABagError,
+    UnknownStorageError,
+    UnknownTypeError,
+    bag_info,
+    deserialize,
+    make_qos,
+    open_bag,
+    read_messages,
+    serialize,
+    type_hash,
+)
 
 JS = 'sensor_msgs/msg/JointState'
 WS = 'geometry_msgs/msg/WrenchStamped'

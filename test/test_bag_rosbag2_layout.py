@@ -87,7 +87,7 @@ def test_analyze_gives_the_runs_metrics(recorded_bag, tmp_path):
 
 
 @pytest.mark.graph
-def test_bag_player_replays_it(recorded_bag, tmp_path, domain):  # noqa: F811 - fixture
+def test_bag_player_replays_it(recorded_bag, tmp_path, domain):
     path, run = recorded_bag
     topics = [T.MASTER_STATE, T.SLAVE_STATE, T.MASTER_COMMAND]
     play = Proc([PY, '-m', 'hadamard_contact_ros.bag.player_node', str(path), '--wait-for-subscribers', '1',

@@ -9,11 +9,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 pytest.importorskip('rclpy')
-from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
+from geometry_msgs.msg import WrenchStamped
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
 
-from hadamard_contact_ros.ros import cdr  # noqa: E402
+from hadamard_contact_ros.ros import cdr
 
 names = st.lists(st.text(alphabet='abcdefghij_', min_size=0, max_size=13), max_size=4)
 doubles = st.lists(st.floats(allow_nan=False), max_size=4)

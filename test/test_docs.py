@@ -23,7 +23,8 @@ def _bilateral_table() -> str:
 
 
 def test_bilateral_results_table_is_current():
-    """The results table of README.md and docs/bilateral.md is what scripts/bilateral_table.py prints for the default experiment (the
+    """The results table of README.md and docs/bilateral.md is what scripts/bilateral_table.py prints for the
+    default experiment (the
     offline run, which the graph equals to 1e-9)."""
     table = _bilateral_table()
     for doc in ('README.md', 'docs/bilateral.md'):

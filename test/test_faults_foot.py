@@ -14,14 +14,14 @@ import signal
 
 import numpy as np
 import pytest
-
 from fault_helpers import FOOT_PLANTS, fault_counters, joined_run, read_text, signal_mid_run, signal_pid, wait_for
 from graph_helpers import no_process_left, start_experiment
+from test_graph_foot import assert_bag_equals
+
 from hadamard_contact_ros.foot import topics as T
 from hadamard_contact_ros.foot.bag_io import recorded_arrays, result_from_bag
 from hadamard_contact_ros.foot.config import load_config
 from hadamard_contact_ros.foot.simulate import simulate
-from test_graph_foot import assert_bag_equals
 
 pytestmark = pytest.mark.graph
 RUNNER = 'hadamard_contact_ros.experiment.paddle_foot'

@@ -18,12 +18,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fault_helpers import (
+    DomainClient,
+    domain_of,
+    fault_counters,
+    joined_run,
+    read_text,
+    signal_mid_run,
+    signal_pid,
+    stop_runner,
+    wait_for,
+    wait_started,
+)
 from geometry_msgs.msg import WrenchStamped
+from graph_helpers import REPO, no_process_left, start_experiment
 from sensor_msgs.msg import JointState
 
-from fault_helpers import (DomainClient, domain_of, fault_counters, joined_run, read_text, signal_mid_run, signal_pid,
-                           stop_runner, wait_for, wait_started)
-from graph_helpers import REPO, no_process_left, start_experiment
 from hadamard_contact_ros.bag.reader import open_bag
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.bag_io import run_from_bag

@@ -3,8 +3,14 @@
 import re
 from pathlib import Path
 
-from hadamard_contact_ros.foot.params import (FootMetricsParams, FootPlantParams, GroundParams, IcemControllerParams,
-                                              TerrainParams, WalkingParams)
+from hadamard_contact_ros.foot.params import (
+    FootMetricsParams,
+    FootPlantParams,
+    GroundParams,
+    IcemControllerParams,
+    TerrainParams,
+    WalkingParams,
+)
 from hadamard_contact_ros.params.spec import describe
 
 REPO = Path(__file__).resolve().parents[1]

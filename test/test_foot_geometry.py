@@ -7,8 +7,21 @@ from hypothesis import strategies as st
 
 from hadamard_contact_ros.core.hadamard import forces_from_modes, from_modes
 from hadamard_contact_ros.foot.geometry import (
-    H4, command_to_modal, cop, cop_excursion, corner_heights, corner_heights_exact, corners, force_modes,
-    gap_modes, generalized_forces, modal_masses, modal_scale, modal_to_command, twist)
+    H4,
+    command_to_modal,
+    cop,
+    cop_excursion,
+    corner_heights,
+    corner_heights_exact,
+    corners,
+    force_modes,
+    gap_modes,
+    generalized_forces,
+    modal_masses,
+    modal_scale,
+    modal_to_command,
+    twist,
+)
 
 SETTINGS = settings(deadline=None)   # no timing assertions: a loaded machine must not fail a property
 

@@ -6,8 +6,13 @@ import pytest
 from hadamard_contact_ros.core.observer import observer_update
 from hadamard_contact_ros.foot.controller import SWING, IcemController
 from hadamard_contact_ros.foot.dynamics import FootPlant
-from hadamard_contact_ros.foot.params import FootPlantParams, GroundParams, IcemControllerParams, TerrainParams
-from hadamard_contact_ros.foot.params import WalkingParams
+from hadamard_contact_ros.foot.params import (
+    FootPlantParams,
+    GroundParams,
+    IcemControllerParams,
+    TerrainParams,
+    WalkingParams,
+)
 from hadamard_contact_ros.foot.terrain import Terrain
 from hadamard_contact_ros.foot.walking import WalkingPattern
 

@@ -45,7 +45,7 @@ def test_a_second_controller_in_the_domain_fails_the_run_naming_it(tmp_path):
     print('\n' + next(x for x in logs[failed[0]].splitlines() if 'FAILED' in x))
 
 
-def test_a_hand_started_node_takes_the_first_publisher_and_refuses_another(tmp_path, domain):  # noqa: F811
+def test_a_hand_started_node_takes_the_first_publisher_and_refuses_another(tmp_path, domain):
     """``operator`` started by hand (no ``expected_publishers``): a first publisher's 20 master states are
     answered; a second publisher's 20 well-formed states, stamped for the steps that follow, are refused as
     ``foreign_publisher``, counted one by one and logged with the node's name, also after the first one

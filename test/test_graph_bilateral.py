@@ -9,8 +9,8 @@ import time
 
 import numpy as np
 import pytest
-
 from graph_helpers import no_process_left, run_experiment, start_experiment
+
 from hadamard_contact_ros.bag.reader import open_bag
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.bag_io import run_from_bag
@@ -145,7 +145,7 @@ def test_graph_bag_reads_with_the_independent_mcap_reader(lockstep_run):
         with open(f, 'rb') as s:
             r = SeekingReader(s, validate_crcs=True, decoder_factories=[DecoderFactory()])
             assert r.get_header().profile == 'ros2'
-            for schema, channel, message, decoded in r.iter_decoded_messages(topics=[T.MASTER_STATE]):
+            for schema, channel, _message, decoded in r.iter_decoded_messages(topics=[T.MASTER_STATE]):
                 assert schema.name == 'sensor_msgs/msg/JointState' and channel.message_encoding == 'cdr'
                 ns = decoded.header.stamp.sec * 1_000_000_000 + decoded.header.stamp.nanosec
                 positions[ns] = decoded.position[0]

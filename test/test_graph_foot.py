@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from fault_helpers import fault_counters
 from graph_helpers import REPO, no_process_left
+
 from hadamard_contact_ros.experiment.domain import DomainLease
 from hadamard_contact_ros.foot import topics as T
 from hadamard_contact_ros.foot.bag_io import recorded_arrays, result_from_bag, write_result_bag

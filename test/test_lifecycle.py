@@ -58,7 +58,7 @@ def _spin_until(client: LifecycleClient, done, what: str, timeout: float = 60.0,
         client.executor.spin_once(timeout_sec=0.02)
 
 
-def test_an_inactive_node_answers_nothing_until_activated(domain):  # noqa: F811
+def test_an_inactive_node_answers_nothing_until_activated(domain):
     env = _node('sim_nodes.environment_node', domain)
     client = LifecycleClient(domain, 'lifecycle_test')
     try:
@@ -80,7 +80,7 @@ def test_an_inactive_node_answers_nothing_until_activated(domain):  # noqa: F811
         assert env.stop() == 0, env.err[-5:]
 
 
-def test_deactivate_drops_the_held_command_the_plant_applies_zero_force(domain):  # noqa: F811
+def test_deactivate_drops_the_held_command_the_plant_applies_zero_force(domain):
     plant = _node('sim_nodes.plant_node', domain, 'timing:=free_running', 'real_time_factor:=0.1',
                   'command_timeout:=0.0', 'duration:=1000.0')
     client = LifecycleClient(domain, 'lifecycle_test')
@@ -149,7 +149,7 @@ def test_a_node_that_does_not_reach_its_state_in_start_timeout_is_named(tmp_path
     assert 'FAILED: node operator did not' in stderr and 'within start_timeout 20 s' in stderr, stderr
 
 
-def test_client_errors_name_the_node(domain):  # noqa: F811
+def test_client_errors_name_the_node(domain):
     """A node that is not there at all: the client names it, it does not hang."""
     with LifecycleClient(domain, 'lifecycle_test') as client:
         with pytest.raises(ExperimentError, match='node nobody did not configure .* within start_timeout 1 s'):

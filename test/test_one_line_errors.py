@@ -8,8 +8,8 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from graph_helpers import REPO
+
 from hadamard_contact_ros.experiment.graph import executable
 from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.yaml_file import load_params_file

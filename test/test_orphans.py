@@ -14,9 +14,9 @@ import time
 from pathlib import Path
 
 import pytest
-
 from fault_helpers import domain_of, read_text, signal_pid, stop_runner, wait_for, wait_started
 from graph_helpers import no_process_left, run_experiment, start_experiment
+
 from hadamard_contact_ros.bag.reader import open_bag
 from hadamard_contact_ros.experiment import shm
 from hadamard_contact_ros.experiment.domain import DomainLease

@@ -7,8 +7,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hadamard_contact_ros.bilateral.config import (DEFAULT_CONFIG, NODES, check_consistent, load_config,
-                                                   parse_overrides, with_values)
+from hadamard_contact_ros.bilateral.config import (
+    DEFAULT_CONFIG,
+    NODES,
+    check_consistent,
+    load_config,
+    parse_overrides,
+    with_values,
+)
 from hadamard_contact_ros.bilateral.params import ControllerParams, OperatorParams, PlantParams, WallParams
 from hadamard_contact_ros.lockstep.params import LoopParams, ResponderParams
 from hadamard_contact_ros.params import ParameterError, describe, from_mapping, specs, to_mapping, validate

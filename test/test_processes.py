@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from graph_helpers import REPO, no_process_left, run_experiment
+
 from hadamard_contact_ros.experiment import bilateral as B
 from hadamard_contact_ros.experiment import paddle_foot as F
 from hadamard_contact_ros.experiment import processes as P

@@ -98,7 +98,7 @@ def _counters(log: list[str]) -> dict[str, int]:
 
 
 @pytest.mark.parametrize('rate', ['1', '5'])
-def test_replay_in_bag_time_order_gives_back_every_recorded_command(recorded, tmp_path, domain, rate):  # noqa: F811
+def test_replay_in_bag_time_order_gives_back_every_recorded_command(recorded, tmp_path, domain, rate):
     want = _commands(recorded / 'bag')
     assert len(want[T.MASTER_COMMAND]) == len(want[T.SLAVE_COMMAND]) == 200
     assert max(abs(v[0]) for v in want[T.MASTER_COMMAND].values()) > 1.0  # the operator pushed
@@ -111,7 +111,7 @@ def test_replay_in_bag_time_order_gives_back_every_recorded_command(recorded, tm
     assert any('replay: answered 200 steps' in x and 'missed 0: none' in x for x in log), log[-5:]
 
 
-def test_a_dropped_message_costs_the_step_it_fed_and_is_named(recorded, tmp_path, domain):  # noqa: F811
+def test_a_dropped_message_costs_the_step_it_fed_and_is_named(recorded, tmp_path, domain):
     """The slave state of step 37 is left out: step 37 is never answered and the controller names it;
     every other step is answered, those before 37 exactly as recorded. (The later steps are answered from
     an observer state that never saw step 37, so they differ from the recorded ones a little.)"""
@@ -127,7 +127,7 @@ def test_a_dropped_message_costs_the_step_it_fed_and_is_named(recorded, tmp_path
     assert any('replay: answered 199 steps' in x and 'missed 1: 37' in x for x in log), log[-5:]
 
 
-def test_foot_controller_replay_gives_back_every_command(tmp_path_factory, tmp_path, domain):  # noqa: F811
+def test_foot_controller_replay_gives_back_every_command(tmp_path_factory, tmp_path, domain):
     """The same for ``icem_controller``: a one-landing paddle-foot run's three state topics played at
     ``--rate 5`` give back every recorded ``/foot/effort_command`` (six efforts each) to 1e-9."""
     from hadamard_contact_ros.foot import topics as FT

@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from hadamard_contact_ros.bag import BagWriter, open_bag
-from hadamard_contact_ros.lockstep.coverage import coverage, format_ranges, recorder_loss, step_ranges, warnings
 from hadamard_contact_ros.bag.reader import read_messages
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.bag_io import run_from_bag, write_run_bag
@@ -22,6 +21,7 @@ from hadamard_contact_ros.bilateral.config import load_config, parse_overrides
 from hadamard_contact_ros.bilateral.simulate import simulate
 from hadamard_contact_ros.experiment import verdict
 from hadamard_contact_ros.experiment.errors import ExperimentError
+from hadamard_contact_ros.lockstep.coverage import coverage, format_ranges, recorder_loss, step_ranges, warnings
 
 GARBAGE = b'\x07\x07garbage, not CDR at all'
 REPO = Path(__file__).resolve().parents[1]

@@ -7,10 +7,10 @@ import json
 import signal
 
 import pytest
-from sensor_msgs.msg import JointState
-
 from fault_helpers import DomainClient, domain_of, read_text, signal_pid, stop_runner, wait_for, wait_started
 from graph_helpers import start_experiment
+from sensor_msgs.msg import JointState
+
 from hadamard_contact_ros.bag import MessageDecodeError, open_bag
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.ros import qos

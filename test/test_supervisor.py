@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -27,7 +28,7 @@ def test_a_stopped_node_acts_on_sigint_instead_of_being_killed(tmp_path):
     proc = sup.start('node', [sys.executable, '-c', CHILD])
     sup.wait_for_line('node', 'handler installed', timeout=60.0)
     proc.popen.send_signal(signal.SIGSTOP)
-    while open(f'/proc/{proc.pid}/stat').read().split(') ')[1][0] != 'T':  # until the kernel has it stopped
+    while Path(f'/proc/{proc.pid}/stat').read_text().split(') ')[1][0] != 'T':  # until the kernel has it stopped
         time.sleep(0.01)
     assert sup.stop(['node'], grace=20.0) == {'node': 7}
 
@@ -75,7 +76,7 @@ def _alive(pid: int) -> bool:
     import glob
     for stat in glob.glob(f'/proc/{pid}/task/*/stat'):
         try:
-            if open(stat).read().rsplit(') ', 1)[1][0] not in 'ZX':
+            if Path(stat).read_text().rsplit(') ', 1)[1][0] not in 'ZX':
                 return True
         except OSError:
             continue

@@ -18,18 +18,23 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from fault_helpers import fault_counters, read_text, wait_for
 from graph_helpers import REPO
+from netns_helpers import NetnsRefused, TwoHosts, make_two_hosts
+
 from hadamard_contact_ros.bag.reader import open_bag
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.bag_io import run_from_bag
 from hadamard_contact_ros.bilateral.config import load_config
 from hadamard_contact_ros.bilateral.simulate import simulate
 from hadamard_contact_ros.experiment.domain import DomainLease
-from hadamard_contact_ros.experiment.sides import (lost_link, missing_master_state, recorded_count, resolve,
-                                                   watchdog_trips)
-from netns_helpers import NetnsRefused, TwoHosts, make_two_hosts
+from hadamard_contact_ros.experiment.sides import (
+    lost_link,
+    missing_master_state,
+    recorded_count,
+    resolve,
+    watchdog_trips,
+)
 
 RUNNER = 'hadamard_contact_ros.experiment.bilateral'
 TS = 0.001

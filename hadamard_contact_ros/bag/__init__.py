@@ -19,9 +19,17 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 from hadamard_contact_ros.bag.enums import Compression, CompressionMode, Storage
-from hadamard_contact_ros.bag.errors import (BagCorruptError, BagError, BagExistsError, BagNotFoundError,
-                                             BagWriteError, MessageDecodeError, NotABagError, UnknownStorageError,
-                                             UnknownTypeError)
+from hadamard_contact_ros.bag.errors import (
+    BagCorruptError,
+    BagError,
+    BagExistsError,
+    BagNotFoundError,
+    BagWriteError,
+    MessageDecodeError,
+    NotABagError,
+    UnknownStorageError,
+    UnknownTypeError,
+)
 
 if TYPE_CHECKING:
     from hadamard_contact_ros.bag.metadata import make_qos

@@ -34,8 +34,14 @@ from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys import get_types_from_msg
 
-from hadamard_contact_ros.bag.errors import (BagCorruptError, BagError, BagNotFoundError, MessageDecodeError,
-                                             NotABagError, UnknownStorageError)
+from hadamard_contact_ros.bag.errors import (
+    BagCorruptError,
+    BagError,
+    BagNotFoundError,
+    MessageDecodeError,
+    NotABagError,
+    UnknownStorageError,
+)
 from hadamard_contact_ros.bag.typestore import typestore
 
 STORAGES = ('mcap', 'sqlite3')

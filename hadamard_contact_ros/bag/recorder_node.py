@@ -62,7 +62,6 @@ from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.runtime import StartupError, main_of
 from hadamard_contact_ros.ros.sweep import sweep
 
-
 CLOCK_TOPIC = '/clock'
 CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
 

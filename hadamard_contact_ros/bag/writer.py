@@ -50,7 +50,8 @@ from hadamard_contact_ros.bag.enums import Compression, CompressionMode, Storage
 from hadamard_contact_ros.bag.errors import BagExistsError, BagWriteError, UnknownStorageError
 from hadamard_contact_ros.bag.mcap_file import McapFile
 from hadamard_contact_ros.bag.sqlite_file import SqliteFile
-from hadamard_contact_ros.bag.typestore import message_definition, normalize_msgtype, type_hash as hash_of
+from hadamard_contact_ros.bag.typestore import message_definition, normalize_msgtype
+from hadamard_contact_ros.bag.typestore import type_hash as hash_of
 
 if sys.version_info >= (3, 14):
     from compression import zstd

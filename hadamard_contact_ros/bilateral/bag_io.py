@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 
-from hadamard_contact_ros.lockstep.coverage import coverage
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.bag.metadata import make_qos
 from hadamard_contact_ros.bag.reader import open_bag
@@ -23,6 +22,7 @@ from hadamard_contact_ros.bag.typestore import serialize
 from hadamard_contact_ros.bag.writer import BagWriter
 from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.simulate import BilateralRun
+from hadamard_contact_ros.lockstep.coverage import coverage
 from hadamard_contact_ros.lockstep.grid import period_ns
 
 LOOP_QOS = make_qos(depth=1000, durability='transient_local')

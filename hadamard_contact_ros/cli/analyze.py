@@ -20,10 +20,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hadamard_contact_ros.lockstep.coverage import metrics_fields, run_timing, warnings
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.bag.reader import open_bag
 from hadamard_contact_ros.experiment.cli_args import Parser, out_problem, usage_error
+from hadamard_contact_ros.lockstep.coverage import metrics_fields, run_timing, warnings
 
 
 def bag_kind(path: Path) -> str:

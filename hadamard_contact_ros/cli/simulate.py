@@ -18,8 +18,14 @@ from pathlib import Path
 
 from hadamard_contact_ros.bilateral import offline as bilateral_offline
 from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, load_config, parse_overrides
-from hadamard_contact_ros.experiment.cli_args import Parser, out_problem, usage_error
-from hadamard_contact_ros.experiment.cli_args import controllers_arg, default_out, foot_run_sets
+from hadamard_contact_ros.experiment.cli_args import (
+    Parser,
+    controllers_arg,
+    default_out,
+    foot_run_sets,
+    out_problem,
+    usage_error,
+)
 from hadamard_contact_ros.experiment.runner import cli_main
 from hadamard_contact_ros.foot import offline as foot_offline
 from hadamard_contact_ros.foot.config import DEFAULT_CONFIG as FOOT_CONFIG

@@ -213,9 +213,9 @@ def _run(a: argparse.Namespace) -> int | None:
                   f'steps/s; the slave side records the bag; wrote {where}', flush=True)
             return 0
         cfg = load_config(a.config, parse_overrides(sets))
-        run, seen = verdict.read_run('bilateral', where, lambda rep: run_from_bag(
-            where / 'bag', cfg.master.ts, hold=a.timing == 'free_running', conflicts='first', report=rep,
-            steps=summary['steps']))
+        run, seen = verdict.read_run('bilateral', where, lambda rep, where=where, ts=cfg.master.ts,
+                                     steps=summary['steps']: run_from_bag(
+            where / 'bag', ts, hold=a.timing == 'free_running', conflicts='first', report=rep, steps=steps))
         m = report_run(run, where, name, cfg.wall.position if cfg.wall.enabled else None,
                        {'source': 'graph', 'steps_per_second': summary['steps_per_second'],
                         'real_time_factor': summary['real_time_factor'], 'valid': summary['valid'],

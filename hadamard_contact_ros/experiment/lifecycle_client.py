@@ -168,8 +168,10 @@ class LifecycleClient:
 
 def managed_start(client: LifecycleClient, responders: Sequence[str], plants: Sequence[str], timeout: float,
                   wait: Callable[[], None] = _nothing, lead: float = 0.5) -> float:
-    """The managed start of a run: configure every node, ``wait()`` (e.g. for the recorder), wait until the
-    plants are connected, activate the responders, set one ``start_time`` (now + ``lead`` s, system clock)
+    """The managed start of a run.
+
+    Configure every node, ``wait()`` (e.g. for the recorder), wait until the plants are connected, activate the
+    responders, set one ``start_time`` (now + ``lead`` s, system clock)
     on every plant, activate the plants. Returns the start time. (A plant activated after it starts at once;
     its ``timing`` summary shows by how much, and the run's validity checks the spread.)"""
     client.connect(responders, [('change_state', ChangeState), ('get_state', GetState)], timeout)

@@ -149,8 +149,9 @@ def _run(a: argparse.Namespace) -> int:
                             a.start_timeout, a.max_stale_share, a.nice)
         (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
         free = effective_sections(a.config, sets)[PLANT].get('timing') == 'free_running'
-        r, seen = verdict.read_run('paddle_foot', where, lambda rep: result_from_bag(
-            where / 'bag', conflicts='first', report=rep, steps=summary['steps'], free_running=free))
+        r, seen = verdict.read_run('paddle_foot', where, lambda rep, where=where, steps=summary['steps'],
+                                   free=free: result_from_bag(
+            where / 'bag', conflicts='first', report=rep, steps=steps, free_running=free))
         m = report_result(r, where, label_of(r), {'source': 'graph', 'steps_per_second': summary['steps_per_second'],
                                                   'real_time_factor': summary['real_time_factor'],
                                                   'valid': summary['valid'], 'reasons': summary['reasons'],

@@ -35,12 +35,12 @@ from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.experiment import shm
 from hadamard_contact_ros.experiment.domain import DomainLease
 from hadamard_contact_ros.experiment.errors import ExperimentError
-from hadamard_contact_ros.files import write_atomic
 from hadamard_contact_ros.experiment.graph import NodeSpec
 from hadamard_contact_ros.experiment.lifecycle_client import LifecycleClient, managed_start
 from hadamard_contact_ros.experiment.supervisor import Supervisor
 from hadamard_contact_ros.experiment.validity import MAX_STALE_SHARE, judge, start_spread
 from hadamard_contact_ros.experiment.verdict import failure_reason
+from hadamard_contact_ros.files import write_atomic
 from hadamard_contact_ros.params.errors import ParameterError
 
 RECORDER = 'bag_recorder'

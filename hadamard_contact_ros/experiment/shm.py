@@ -78,7 +78,8 @@ def stale_groups(names: Iterable[str], is_locked: Callable[[str], bool], age: Ca
     Files younger than ``min_age`` s may be in creation (made, lock not taken yet): their group is left.
 
     * with lock files: stale when none of them ``is_locked`` (Fast DDS's rule);
-    * without: stale when, for a port, its data file is missing or empty (a creation cut short; a port written by senders only, with no reader yet, has no lock
+    * without: stale when, for a port, its data file is missing or empty (a creation cut short; a port written by
+      senders only, with no reader yet, has no lock
       either, but its file has its full size);
     * a segment without a lock file older than ``min_age``: stale (only its owner creates one, and locks
       it at once).

@@ -1,10 +1,12 @@
 """The runners' verdict on the bag of a run: read it, say what it lacks, fail a run that is not whole.
 
 After the graph has finished, the runner reads ``DIR/bag`` back (by header stamp) through :func:`read_run`
-and writes its metrics with :func:`~hadamard_contact_ros.lockstep.coverage.metrics_fields` merged in: ``complete`` (every loop message of every
+and writes its metrics with :func:`~hadamard_contact_ros.lockstep.coverage.metrics_fields` merged in: ``complete``
+(every loop message of every
 step is in the bag, :mod:`hadamard_contact_ros.lockstep.coverage`), the steps expected and covered, the steps
 missing per topic, the messages that do not decode per topic (``undecodable``), those left out as
-malformed or contradicting (``bag``), and the recorder's own loss count from ``DIR/logs/bag_recorder.log``. Then :func:`check` fails an incomplete run:
+malformed or contradicting (``bag``), and the recorder's own loss count from ``DIR/logs/bag_recorder.log``. Then
+:func:`check` fails an incomplete run:
 ``FAILED:`` naming each topic with its missing steps and the recorder's loss count (exit 1); the metrics,
 computed on the steps covered and marked ``complete: false``, stay for inspection.
 
@@ -24,9 +26,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
-from hadamard_contact_ros.lockstep.coverage import describe, metrics_fields, recorder_loss, warnings
 from hadamard_contact_ros.bag.errors import BagError
 from hadamard_contact_ros.experiment.errors import ExperimentError
+from hadamard_contact_ros.lockstep.coverage import describe, metrics_fields, recorder_loss, warnings
 
 R = TypeVar('R')
 

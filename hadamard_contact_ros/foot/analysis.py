@@ -73,8 +73,8 @@ def analyze_foot_bag(bag: Path, out: Path, label: str, compare: list[Path]) -> d
     """Read a paddle-foot bag by header stamps, rebuild the run, write its metrics and figures (and, with
     ``compare``, each other bag's under ``out/compare/<name>`` plus the comparison there). Returns the
     run's summary with its label."""
-    from hadamard_contact_ros.lockstep.coverage import metrics_fields
     from hadamard_contact_ros.foot.bag_io import result_from_bag
+    from hadamard_contact_ros.lockstep.coverage import metrics_fields
 
     seen: dict[str, int] = {}
     r = result_from_bag(bag, conflicts='first', report=seen)

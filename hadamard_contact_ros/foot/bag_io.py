@@ -18,17 +18,24 @@ from typing import Any
 
 import numpy as np
 
-from hadamard_contact_ros.lockstep.coverage import coverage, run_timing
 from hadamard_contact_ros.bag.errors import BagError, MessageDecodeError
 from hadamard_contact_ros.bag.metadata import make_qos
 from hadamard_contact_ros.bag.reader import open_bag
 from hadamard_contact_ros.bag.typestore import serialize
 from hadamard_contact_ros.bag.writer import BagWriter
 from hadamard_contact_ros.foot import topics as T
-from hadamard_contact_ros.foot.config import (ANALYSIS, CONTROLLER, NODE_GROUPS, PLANT, config_of,
-                                              flat_parameters, load_sections)
+from hadamard_contact_ros.foot.config import (
+    ANALYSIS,
+    CONTROLLER,
+    NODE_GROUPS,
+    PLANT,
+    config_of,
+    flat_parameters,
+    load_sections,
+)
 from hadamard_contact_ros.foot.params import FootSimConfig
 from hadamard_contact_ros.foot.simulate import FootResult, result_from_measurements
+from hadamard_contact_ros.lockstep.coverage import coverage, run_timing
 from hadamard_contact_ros.lockstep.grid import period_ns
 from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.ros import cdr

@@ -44,7 +44,8 @@ class LoopParams:
                                     'sleeping to absolute deadlines on a grid shared by every plant; timer: an '
                                     'rclpy timer in the executor', choices=('thread', 'timer'), read_only=True)
     start_timeout: float = param(60.0, 'wall time to wait for inputs and subscribers before step 0, '
-                                 'and for the inputs of step 0 (exit code 3); 0 = wait forever', unit='s', low=0.0, high=1e6, read_only=True)
+                                 'and for the inputs of step 0 (exit code 3); 0 = wait forever', unit='s', low=0.0,
+                                 high=1e6, read_only=True)
 
 
 @dataclass(frozen=True)

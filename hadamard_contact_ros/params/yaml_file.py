@@ -46,7 +46,7 @@ class _UniqueKeyLoader(yaml.SafeLoader):
 def parse_yaml(text: str, what: str) -> Any:
     """``text`` parsed as YAML with every key unique; :class:`ParameterError` with one line otherwise."""
     try:
-        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader
+        return yaml.load(text, Loader=_UniqueKeyLoader)
     except yaml.MarkedYAMLError as e:
         where = f' at line {e.problem_mark.line + 1}, column {e.problem_mark.column + 1}' if e.problem_mark else ''
         why = ' '.join(str(x) for x in (e.context, e.problem) if x)

@@ -20,7 +20,6 @@ from sensor_msgs.msg import JointState
 from hadamard_contact_ros.ros import cdr
 from hadamard_contact_ros.ros.stamps import step_of_stamp
 
-
 PLAUSIBLE = 1e6
 """Largest magnitude accepted for a position [m], velocity [m/s] or force [N]; beyond it a value can only
 be garbage, and letting it in could overflow the observers to inf a few steps later."""

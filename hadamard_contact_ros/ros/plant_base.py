@@ -17,7 +17,8 @@ re-publishes its state when a new reader appears (a restarted node) or after ``r
 graph having started) it exits 3, naming the missing inputs.
 Optional pacing (``real_time_factor > 0``) sleeps to the wall clock.
 
-Free-running: the plant's clock (:mod:`hadamard_contact_ros.ros.ticker`, ``free_running_clock``) steps it every ``Ts / real_time_factor`` (1 if 0) with the latest
+Free-running: the plant's clock (:mod:`hadamard_contact_ros.ros.ticker`, ``free_running_clock``) steps it every ``Ts
+/ real_time_factor`` (1 if 0) with the latest
 input of each kind (zero-order hold); ticks without anything new are counted as late. An input is for the
 step it is stamped with or the next few: at step ``n`` a stamp ``k`` is taken if ``k <= n + max_lead_steps``
 and ``k`` is newer than the input held, else refused as ``future`` / ``stale``

@@ -9,7 +9,8 @@ Bad input is refused before it touches any state (:mod:`hadamard_contact_ros.ros
 names, finiteness, off-grid stamps), and so are stamps outside the run (``>= duration``) or, in lockstep,
 for a step other than the next one once the node has answered (stateless responders are ``sequential``);
 each refusal is counted by reason and logged at most once per second. The counters go to ``/diagnostics``
-at 1 Hz and to the log when the node is stopped (also as one JSON line, ``counters {...}``). Every input topic is taken from one publisher
+at 1 Hz and to the log when the node is stopped (also as one JSON line, ``counters {...}``). Every input topic is
+taken from one publisher
 (:mod:`hadamard_contact_ros.ros.input_guard`; exit code 4 on a foreign one where the run names it).
 
 ``replay`` (lockstep, recorded inputs played back with no plant waiting): each complete step is answered

@@ -206,7 +206,7 @@ def _stderr_held():
 
 
 def _rcl_message(e: Exception) -> str:
-    """rcl's message without its source locations (``, at /project/src/parser.c:271``)."""
+    """Rcl's message without its source locations (``, at /project/src/parser.c:271``)."""
     text = ' '.join(str(e).split())
     return re.sub(r',? at /\S+:\d+', '', text).strip().rstrip(',')
 

@@ -9,7 +9,8 @@ and gaps; joint name ``--joint``),
 waits until the reliable samples are acknowledged, prints ``published N`` and exits 0. QoS: the loop's
 (reliable, keep-last 1000). With ``--clock`` it is also the sim clock (``/clock`` = stamp; ``--clock-depth``
 and ``--clock-durability`` override those of :data:`~hadamard_contact_ros.ros.qos.CLOCK`). ``--joint`` (or
-``--name``) sets the joint name, so a reader can tell two publishers on one topic apart. Exit 3 if the subscribers do not show up within
+``--name``) sets the joint name, so a reader can tell two publishers on one topic apart. Exit 3 if the subscribers
+do not show up within
 ``--timeout``.
 """
 
