@@ -151,20 +151,27 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     the controller's next step and re-published on /foot/parameters, and the bag equals simulate with the
     change at that step."""
     out = tmp_path / 'params'
+    # The walk is held (the plant stopped) while the controller's changes are made, so they land at the
+    # step after the hold, whatever the service calls cost on a busy machine; the plant's stall limit is
+    # raised so that the hold is not taken for a hung graph.
     p = start_experiment(RUNNER, '--icem', 'true', '--steps', '6', '--real-time-factor', '1.0', '--no-figures',
-                         '--out', str(out))
+                         '--out', str(out), '--set', 'paddle_foot_plant.stall_timeout=600.0')
     with joined_run(p, out, after_step=300, plants=FOOT_PLANTS,
-                    services=('icem_controller', 'paddle_foot_plant')) as (client, _):
-        kp, step_length, period = client.set_parameters('icem_controller', {
-            'controller.kp': -5.0, 'walking.step_length': 0.3, 'controller.control_period': 0.002})
-        assert not kp.successful and 'controller.kp' in kp.reason, kp.reason
-        for r in (step_length, period):
-            assert not r.successful and 'cannot change at run time' in r.reason, r.reason
+                    services=('icem_controller', 'paddle_foot_plant')) as (client, pids):
         ground = client.set_parameters('paddle_foot_plant', {'terrain.height_error': 0.0})[0]
         assert not ground.successful and 'cannot change at run time' in ground.reason, ground.reason
-        good = client.set_parameters('icem_controller', {'controller.kp': 3000.0, 'controller.kv': 110.0,
-                                                         'controller.heave_force_limit': 500.0})
-        assert all(r.successful for r in good), [r.reason for r in good]
+        signal_pid(pids['paddle_foot_plant'], signal.SIGSTOP)
+        try:
+            kp, step_length, period = client.set_parameters('icem_controller', {
+                'controller.kp': -5.0, 'walking.step_length': 0.3, 'controller.control_period': 0.002})
+            assert not kp.successful and 'controller.kp' in kp.reason, kp.reason
+            for r in (step_length, period):
+                assert not r.successful and 'cannot change at run time' in r.reason, r.reason
+            good = client.set_parameters('icem_controller', {'controller.kp': 3000.0, 'controller.kv': 110.0,
+                                                             'controller.heave_force_limit': 500.0})
+            assert all(r.successful for r in good), [r.reason for r in good]
+        finally:
+            signal_pid(pids['paddle_foot_plant'], signal.SIGCONT)
         stdout, stderr = p.communicate(timeout=180)
     assert p.returncode == 0, stdout + stderr
     found = re.findall(r'step (\d+): now ICEM \(kp 3000, kv 110, dob_gain 600\)',
