@@ -28,7 +28,7 @@ def test_a_second_controller_in_the_domain_fails_the_run_naming_it(tmp_path):
     try:
         wait_started(out, p)
         second = Proc([PY, '-m', 'hadamard_contact_ros.nodes.bilateral_controller', '--ros-args',
-                       '--params-file', str(out / 'params.yaml')], ros_env(domain_of(out, p)))
+                       '--params-file', str(out / 'params.yaml'), '-p', 'autostart:=true'], ros_env(domain_of(out, p)))
         stdout, stderr = p.communicate(timeout=300)
     finally:
         if second is not None:
@@ -51,7 +51,8 @@ def test_a_hand_started_node_takes_the_first_publisher_and_refuses_another(tmp_p
     ``foreign_publisher``, counted one by one and logged with the node's name, also after the first one
     has left."""
     env = ros_env(domain)
-    op = Proc([PY, '-m', 'sim_nodes.operator_node', '--ros-args', '-p', 'duration:=100.0'], env)
+    op = Proc([PY, '-m', 'sim_nodes.operator_node', '--ros-args', '-p', 'duration:=100.0', '-p', 'autostart:=true'],
+              env)
 
     def publish(name: str, first: int) -> None:
         r = subprocess.run([PY, PUBLISHER, '--topics', T.MASTER_STATE, '--count', '20', '--rate', '200',

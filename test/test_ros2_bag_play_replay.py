@@ -69,7 +69,8 @@ def _replay(run: Path, tmp_path: Path, domain: int, expect: int, *play_args: str
     """Play the run's ``states`` into a fresh controller (replay mode); returns the ``commands`` it sent
     (as a bag_recorder recorded them) and the controller's log."""
     env = ros_env(domain)
-    ctrl = Proc([*node, '--ros-args', '--params-file', str(run / 'params.yaml'), '-p', 'replay:=true'],
+    ctrl = Proc([*node, '--ros-args', '--params-file', str(run / 'params.yaml'), '-p', 'replay:=true',
+                 '-p', 'autostart:=true'],
                 env)
     listed = ', '.join(f"'{t}'" for t in commands)
     rec = recorder(tmp_path, 'replay', domain, f'topics:=[{listed}]', f'wait_for_topics:=[{listed}]')
