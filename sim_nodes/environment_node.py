@@ -13,6 +13,7 @@ from hadamard_contact_ros.bilateral import topics
 from hadamard_contact_ros.bilateral.params import WallParams
 from hadamard_contact_ros.bilateral.wall import wall_force
 from hadamard_contact_ros.lockstep.grid import period_ns
+from hadamard_contact_ros.lockstep.params import ResponderParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.messages import WrenchWriter, read_joint_state
 from hadamard_contact_ros.ros.params import DeclaredParams
@@ -44,7 +45,7 @@ class EnvironmentNode(ResponderNode):
         self.pub.publish(self.writer.fill(k, f_e))
 
 
-main = main_of(EnvironmentNode)
+main = main_of(EnvironmentNode, params=(('', WallParams), ('', ResponderParams)))
 
 
 if __name__ == '__main__':

@@ -13,6 +13,7 @@ from hadamard_contact_ros.bilateral import topics
 from hadamard_contact_ros.bilateral.operator import hand_force
 from hadamard_contact_ros.bilateral.params import OperatorParams
 from hadamard_contact_ros.lockstep.grid import period_ns
+from hadamard_contact_ros.lockstep.params import ResponderParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.messages import WrenchWriter, read_joint_state
 from hadamard_contact_ros.ros.params import DeclaredParams
@@ -45,7 +46,7 @@ class OperatorNode(ResponderNode):
         self.pub.publish(self.writer.fill(k, f_h))
 
 
-main = main_of(OperatorNode)
+main = main_of(OperatorNode, params=(('', OperatorParams), ('', ResponderParams)))
 
 
 if __name__ == '__main__':

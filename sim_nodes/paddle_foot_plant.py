@@ -31,6 +31,7 @@ from hadamard_contact_ros.foot.dynamics import FootMeasurement, FootPlant, FootS
 from hadamard_contact_ros.foot.params import FootPlantParams, GroundParams, TerrainParams, WalkingParams
 from hadamard_contact_ros.foot.terrain import Terrain
 from hadamard_contact_ros.foot.walking import WalkingPattern
+from hadamard_contact_ros.lockstep.params import LoopParams
 from hadamard_contact_ros.params.spec import to_mapping
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.messages import JointStateWriter, read_joint_state
@@ -105,4 +106,6 @@ class PaddleFootPlantNode(SteppedPlantNode):
         return ZERO_COMMAND
 
 
-main = main_of(PaddleFootPlantNode)
+main = main_of(PaddleFootPlantNode, params=(('plant.', FootPlantParams), ('ground.', GroundParams),
+                                            ('terrain.', TerrainParams), ('walking.', WalkingParams),
+                                            ('', LoopParams)))

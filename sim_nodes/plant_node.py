@@ -16,6 +16,7 @@ from sensor_msgs.msg import JointState
 from hadamard_contact_ros.bilateral import topics
 from hadamard_contact_ros.bilateral.device import device_step, model_of
 from hadamard_contact_ros.bilateral.params import PlantParams
+from hadamard_contact_ros.lockstep.params import LoopParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.messages import JointStateWriter, read_force_x, read_joint_state
 from hadamard_contact_ros.ros.params import DeclaredParams
@@ -65,8 +66,9 @@ class PlantNode(SteppedPlantNode):
         return 0.0
 
 
-main_master = main_of(lambda: PlantNode('master'))
-main_slave = main_of(lambda: PlantNode('slave'))
+PARAMS = (('', PlantParams), ('', LoopParams))
+main_master = main_of(lambda: PlantNode('master'), params=PARAMS)
+main_slave = main_of(lambda: PlantNode('slave'), params=PARAMS)
 
 
 if __name__ == '__main__':

@@ -173,3 +173,24 @@ def test_free_running_plants_take_their_first_step_together(tmp_path):
     timing = node_lines([out / 'logs' / 'master_plant.log', out / 'logs' / 'slave_plant.log'], 'timing')
     assert set(timing) == {'master_plant', 'slave_plant'}
     assert timing['master_plant']['start_time'] == timing['slave_plant']['start_time'] > 0
+
+
+def test_a_misspelt_parameter_is_named_and_help_lists_the_parameters(tmp_path, domain):
+    """A node started by hand with a name it does not declare warns, naming it (the parameter meant keeps
+    its default); ``--help`` lists every parameter with its default and range."""
+    env = ros_env(domain)
+    help_ = subprocess.run([PY, '-m', 'sim_nodes.operator_node', '--help'], capture_output=True, text=True,
+                           env=env, timeout=60)
+    assert help_.returncode == 0 and 'stiffness (default 300.0): float in' in help_.stdout, help_.stdout
+    assert 'autostart (default False' in help_.stdout
+    op = Proc([PY, '-m', 'sim_nodes.operator_node', '--ros-args', '-p', 'autostart:=true', '-p', 'stifness:=5.0'],
+              env)
+    try:
+        end = time.monotonic() + 60.0  # a bound for a stuck node, not a timing assertion
+        while not any('unknown parameter(s) ignored' in line for line in op.err) and time.monotonic() < end:
+            assert op.p.poll() is None, op.err
+            time.sleep(0.05)
+        warned = [line for line in op.err if 'unknown parameter(s) ignored' in line]
+        assert len(warned) == 1 and 'stifness' in warned[0], op.err
+    finally:
+        op.stop()

@@ -25,6 +25,7 @@ from hadamard_contact_ros.bilateral import topics
 from hadamard_contact_ros.bilateral.channel import link_of
 from hadamard_contact_ros.bilateral.params import ControllerParams
 from hadamard_contact_ros.lockstep.grid import period_ns
+from hadamard_contact_ros.lockstep.params import ResponderParams
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.messages import JointStateWriter, read_force_x, read_joint_state
 from hadamard_contact_ros.ros.params import DeclaredParams
@@ -105,7 +106,7 @@ class BilateralControllerNode(ResponderNode):
         self.pub_sat.publish(self.w_sat.fill(k, effort=(o.reference_sum, o.reference_diff)))
 
 
-main = main_of(BilateralControllerNode)
+main = main_of(BilateralControllerNode, params=(('', ControllerParams), ('', ResponderParams)))
 
 
 if __name__ == '__main__':

@@ -34,6 +34,7 @@ from hadamard_contact_ros.foot.dynamics import FootMeasurement
 from hadamard_contact_ros.foot.params import FootPlantParams, FootSimConfig, IcemControllerParams, WalkingParams
 from hadamard_contact_ros.foot.walking import WalkingPattern
 from hadamard_contact_ros.lockstep.grid import period_ns
+from hadamard_contact_ros.lockstep.params import ResponderParams
 from hadamard_contact_ros.params.spec import to_mapping
 from hadamard_contact_ros.ros import qos
 from hadamard_contact_ros.ros.messages import JointStateWriter, read_joint_state
@@ -135,4 +136,5 @@ class IcemControllerNode(ResponderNode):
         self.pub_sat.publish(self.w_cmd.fill(k, effort=(*d0.reference, *d1.reference)))
 
 
-main = main_of(IcemControllerNode)
+main = main_of(IcemControllerNode, params=(('controller.', IcemControllerParams), ('walking.', WalkingParams),
+                                          ('', ResponderParams)))

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -151,3 +151,15 @@ def describe(cls: type) -> str:
         cells = (f'`{s.name}`', f'`{s.default!r}`', s.range_text(), s.description)
         rows.append('| ' + ' | '.join(c.replace('|', '\\|') for c in cells) + ' |')
     return '\n'.join(rows)
+
+
+def help_text(groups: Sequence[tuple[str, type]]) -> str:
+    """The parameters of ``groups`` (``(prefix, dataclass)``, as a node declares them) as plain text for a
+    node's ``--help``: one entry per parameter with its default, what it accepts and its description."""
+    lines = ['parameters (--ros-args -p NAME:=VALUE, or a --params-file section):']
+    for prefix, cls in groups:
+        for s in specs(cls):
+            ro = ', read-only' if s.read_only else ''
+            lines.append(f'  {prefix}{s.name} (default {s.default!r}{ro}): {s.range_text()}')
+            lines.append(f'      {s.description}')
+    return '\n'.join(lines)

@@ -33,6 +33,8 @@ from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.ros.throttle import ThrottledLog
 
 AUTOSTART = 'autostart'
+IGNORED_OVERRIDES = ('qos_overrides.', 'start_type_description_service')
+"""Parameter names rclpy itself reads from the overrides without declaring them on every node."""
 
 
 class ManagedNode(LifecycleNode):
@@ -136,7 +138,19 @@ class ManagedNode(LifecycleNode):
                 self.get_logger().error(f'configure failed: {failure}')
             self._release_all()
             return TransitionCallbackReturn.FAILURE
+        unknown = self.unknown_overrides()
+        if unknown:
+            self.get_logger().warning(f'unknown parameter(s) ignored: {", ".join(unknown)} (given by -p or a '
+                                      f'--params-file section of this node; --help lists the parameters)')
         return super().on_configure(state)
+
+    def unknown_overrides(self) -> list[str]:
+        """Parameters given to this node (``-p``, its ``--params-file`` section) that it does not declare.
+
+        A misspelt name would otherwise leave the parameter meant at its default without a word. (rclpy keeps
+        the overrides only in the private ``_parameter_overrides``; no public call lists them.)"""
+        given = getattr(self, '_parameter_overrides', {}) or {}
+        return sorted(n for n in given if not self.has_parameter(n) and not n.startswith(IGNORED_OVERRIDES))
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         ret = super().on_activate(state)  # enables the lifecycle publishers

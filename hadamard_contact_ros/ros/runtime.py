@@ -51,6 +51,7 @@ from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from hadamard_contact_ros.params.errors import ParameterError
+from hadamard_contact_ros.params.spec import help_text
 from hadamard_contact_ros.ros import lifeline, managed
 from hadamard_contact_ros.ros.middleware import use_profiles
 
@@ -101,10 +102,17 @@ def make_executor(kind: str):
     raise ValueError(f'unknown executor {kind!r}; use events or single')
 
 
-def parse_own_args(argv: Sequence[str], prog: str, extra: Callable[[argparse.ArgumentParser], None] | None = None
-                   ) -> argparse.Namespace:
+ParamGroups = Sequence[tuple[str, type]]
+"""What a node declares, ``(prefix, parameter dataclass)`` per group, for its ``--help``."""
+
+
+def parse_own_args(argv: Sequence[str], prog: str, extra: Callable[[argparse.ArgumentParser], None] | None = None,
+                   params: ParamGroups = ()) -> argparse.Namespace:
+    epilog = help_text(params) + f'\n  {managed.AUTOSTART} (default False, read-only): true or false\n      ' \
+        'configure and activate at once (else wait for ~/change_state)' if params else None
     parser = argparse.ArgumentParser(prog=prog, description='ROS 2 node of hadamard_contact_ros; '
-                                     'parameters go after --ros-args (see config/*.yaml).')
+                                     'parameters go after --ros-args (see config/*.yaml).', epilog=epilog,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--executor', choices=('events', 'single'),
                         default=os.environ.get('HCR_EXECUTOR', 'events'),
                         help='rclpy executor (default: events, or $HCR_EXECUTOR)')
@@ -212,7 +220,8 @@ def _rcl_message(e: Exception) -> str:
 
 
 def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, prog: str | None = None,
-        extra: Callable[[argparse.ArgumentParser], None] | None = None, drain_on_signal: bool = True) -> int:
+        extra: Callable[[argparse.ArgumentParser], None] | None = None, drain_on_signal: bool = True,
+        params: ParamGroups = ()) -> int:
     """Create the nodes from ``factories`` in one process and spin them; see the module doc."""
     argv = list(sys.argv if argv is None else argv)
     prog = prog or os.path.basename(argv[0] if argv else 'node')
@@ -222,7 +231,7 @@ def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, pro
     held = types.SimpleNamespace(text='')
     try:
         with _stderr_held() as held:
-            opts = parse_own_args(argv, prog, extra)
+            opts = parse_own_args(argv, prog, extra, params)
             if drain_on_signal:
                 from rclpy.signals import SignalHandlerOptions
                 latch = _SignalLatch()  # before init: a SIGINT while Fast DDS sets up is taken after it
@@ -263,9 +272,10 @@ def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, pro
 
 
 def main_of(factory: NodeFactory, extra: Callable[[argparse.ArgumentParser], None] | None = None,
-            drain_on_signal: bool = True, prog: str | None = None) -> Callable[[], None]:
+            drain_on_signal: bool = True, prog: str | None = None, params: ParamGroups = ()) -> Callable[[], None]:
     """A console-script entry point for one node (see :func:`run` for ``extra`` and ``drain_on_signal``;
-    ``prog`` names the program in messages, also when run as ``python -m``)."""
+    ``prog`` names the program in messages, also when run as ``python -m``; ``params``, what the node
+    declares, is listed by ``--help``)."""
     def main() -> None:
-        sys.exit(run([factory], prog=prog, extra=extra, drain_on_signal=drain_on_signal))
+        sys.exit(run([factory], prog=prog, extra=extra, drain_on_signal=drain_on_signal, params=params))
     return main
