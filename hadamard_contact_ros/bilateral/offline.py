@@ -11,11 +11,23 @@ import time
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from hadamard_contact_ros.bilateral.bag_io import write_run_bag
 from hadamard_contact_ros.bilateral.config import BilateralConfig, load_config, parse_overrides
 from hadamard_contact_ros.bilateral.report import report_comparison, report_run
 from hadamard_contact_ros.bilateral.simulate import BilateralRun, simulate
 from hadamard_contact_ros.params.errors import ParameterError
+from hadamard_contact_ros.params.yaml_file import load_params_file
+
+
+def write_params(config: Path, overrides: dict[str, dict[str, Any]], path: Path) -> None:
+    """The run's params file, ``config`` with ``overrides`` (as a graph run writes it, so ``analyze`` and
+    ``simulate(load_config(path))`` read the same run from it)."""
+    sections = load_params_file(config)
+    for node, vals in overrides.items():
+        sections.setdefault(node, {}).update(vals)
+    path.write_text(yaml.safe_dump({n: {'ros__parameters': v} for n, v in sections.items()}, sort_keys=False))
 
 
 def check_steps(cfg: BilateralConfig) -> None:
@@ -40,10 +52,12 @@ def run_offline(config: Path, controllers: list[str], sets: list[str], out: Path
         run = simulate(cfg)
         wall = time.perf_counter() - t0
         where = out if len(controllers) == 1 else out / name
+        where.mkdir(parents=True, exist_ok=True)
+        write_params(config, ov, where / 'params.yaml')
         if bag:
             write_run_bag(run, where / 'bag', storage)
         m = report_run(run, where, name, cfg.wall.position if cfg.wall.enabled else None,
-                       {'source': 'simulate', 'wall_time_s': wall})
+                       {'source': 'simulate', 'wall_time_s': wall}, cfg=cfg)
         runs[name], metrics[name] = run, m
         print(f'{prog}: {name}: {cfg.steps} steps in {wall:.3f} s ({cfg.steps * cfg.master.ts / wall:.0f}x '
               f'real time) -> {where}')

@@ -74,13 +74,25 @@ def export_csv(path: Path, out: Path) -> list[Path]:
     return written
 
 
+def _config_beside(bag: Path) -> Any:
+    """The bilateral configuration of the run whose ``params.yaml`` is beside ``bag`` (None without one): its
+    wall and settings for the figure."""
+    from hadamard_contact_ros.bilateral.config import load_config
+    from hadamard_contact_ros.params.errors import ParameterError
+    params = Path(bag).resolve().parent / 'params.yaml'
+    try:
+        return load_config(params) if params.exists() else None
+    except (ParameterError, OSError, ValueError):
+        return None
+
+
 def analyze_bilateral(bag: Path, out: Path, label: str, compare: list[Path]) -> dict[str, Any]:
     from hadamard_contact_ros.bilateral.bag_io import run_from_bag
     from hadamard_contact_ros.bilateral.report import report_comparison, report_run
 
     seen: dict[str, Any] = {}
     run = run_from_bag(bag, report=seen, hold=run_timing(bag, 'master_plant') == 'free_running')
-    metrics = report_run(run, out, label, extra={'source': str(bag), **metrics_fields(seen)})
+    metrics = report_run(run, out, label, extra={'source': str(bag), **metrics_fields(seen)}, cfg=_config_beside(bag))
     if compare:
         runs, allm = {label: run}, {label: metrics}
         for i, other in enumerate(compare):

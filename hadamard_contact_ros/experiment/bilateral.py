@@ -219,7 +219,7 @@ def _run(a: argparse.Namespace) -> int | None:
         m = report_run(run, where, name, cfg.wall.position if cfg.wall.enabled else None,
                        {'source': 'graph', 'steps_per_second': summary['steps_per_second'],
                         'real_time_factor': summary['real_time_factor'], 'valid': summary['valid'],
-                        'reasons': summary['reasons'], **verdict.metrics_fields(seen)})
+                        'reasons': summary['reasons'], **verdict.metrics_fields(seen)}, cfg=cfg)
         verdict.check(where, seen)
         runner.check_valid(summary, a.allow_faults, 'bilateral')
         runs[name], metrics[name] = run, m

@@ -20,7 +20,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from hadamard_contact_ros.foot.geometry import cop_excursion
+from hadamard_contact_ros.foot.geometry import CORNER_NAMES, cop_excursion
 
 FOOT_NAMES = ('left', 'right')
 FOOT_COLORS = ('tab:blue', 'tab:orange')
@@ -115,7 +115,9 @@ def plot_landing_compare(base: Any, icem: Any, path: str | Path, landing: int = 
         gm = r.true_gap_modes[sl, foot]
         ax[3].plot(t, 1e3 * gm[:, 1] / b, color=c, label=f'{name} roll')
         ax[3].plot(t, 1e3 * gm[:, 2] / a, color=c, ls='--', label=f'{name} pitch')
-        ax[4].plot(t, r.forces[sl, foot], color=c, lw=0.8)
+        styles = ('-', '--', ':', '-.')
+        for i, corner in enumerate(CORNER_NAMES):
+            ax[4].plot(t, r.forces[sl, foot, i], color=c, lw=0.8, ls=styles[i], label=f'{name} {corner}')
     fw = base.config.plant.foot_mass * base.config.plant.gravity
     ax[0].plot(t, (base.plan_load[sl, foot] + fw) / bw, 'k:', lw=1, label='planned load + foot weight')
     ax[0].set_ylabel('vertical force / BW')
@@ -129,8 +131,7 @@ def plot_landing_compare(base: Any, icem: Any, path: str | Path, landing: int = 
     for x in ax:
         x.axvline(0.0, color='k', lw=0.6, ls=':')
         x.grid(alpha=0.3)
-        if x is not ax[4]:
-            x.legend(fontsize=7, loc='upper right', ncol=2)
+        x.legend(fontsize=7, loc='upper right', ncol=2 if x is not ax[4] else 4)
     return _save(fig, path)
 
 
