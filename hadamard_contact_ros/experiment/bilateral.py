@@ -136,10 +136,10 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
         graph = runner.Graph(recorder_spec(bag, storage), answering, finishing, responders=list(RESPONDERS),
                              plants=list(PLANTS))
         ran = runner.run_processes(graph, out, timeout, start_timeout)
-    loop = ran['loop_wall_time_s']
+    loop = ran['wall_s_from_start']
     return {'controller': controller, 'domain_id': ran['domain_id'], 'steps': cfg.steps,
             **{k: ran[k] for k in ('side', 'watchdog', 'valid', 'reasons') if k in ran},
-            'loop_wall_time_s': loop, 'total_wall_time_s': ran['total_wall_time_s'],
+            'wall_s_from_start': loop, 'total_wall_time_s': ran['total_wall_time_s'],
             **runner.rates(ran, cfg.steps, cfg.master.ts),
             # (a side run judges its own link and watchdog: sides.run_side)
             **(runner.validity_of(ran, PLANTS, period, free, max_stale_share) if side is None else {}),

@@ -93,9 +93,9 @@ def run_graph(config: Path, sets: list[str], out: Path, storage: str, processes:
                                start_timeout)
     steps = int(round(WalkingPattern(cfg.walking).duration / cfg.plant.control_period))
     period = cfg.plant.control_period / (sections[PLANT].get('real_time_factor') or 1.0)  # wall s per step
-    loop = ran['loop_wall_time_s']
+    loop = ran['wall_s_from_start']
     return {'icem': cfg.controller.icem, 'terrain': cfg.terrain.terrain, 'domain_id': ran['domain_id'],
-            'steps': steps, 'loop_wall_time_s': loop, 'total_wall_time_s': ran['total_wall_time_s'],
+            'steps': steps, 'wall_s_from_start': loop, 'total_wall_time_s': ran['total_wall_time_s'],
             **runner.rates(ran, steps, cfg.plant.control_period),
             **runner.validity_of(ran, [PLANT], period, sections[PLANT].get('timing') == 'free_running',
                                  max_stale_share),

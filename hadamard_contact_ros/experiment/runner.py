@@ -106,7 +106,7 @@ def run_processes(graph: Graph, out: Path, timeout: float, start_timeout: float 
             end(sup)
         check_stopped(sup, codes, rec)
         logs = [p.log for n, p in sup.procs.items() if n != RECORDER]
-        return {'domain_id': lease.domain_id, 'loop_wall_time_s': t_done - t_loop,
+        return {'domain_id': lease.domain_id, 'wall_s_from_start': t_done - t_loop,
                 'total_wall_time_s': t_done - t_start, 'commands': {n: p.argv for n, p in sup.procs.items()},
                 'loop_timing': loop_timing([sup.procs[n].log for n in finishing]),
                 'plant_timing': node_lines(logs, 'timing'), 'counters': node_lines(logs, 'counters')}
@@ -232,7 +232,7 @@ def stop_cleanly(sup: Supervisor, finishing: Sequence[str]) -> None:
 def rates(ran: dict[str, Any], steps: int, ts: float) -> dict[str, Any]:
     """Steps/s and real-time factor of the loop as the plants timed it (start-up excluded), and of the whole
     run from the plants' start (with discovery and the start gate)."""
-    loop = ran['loop_wall_time_s']
+    loop = ran['wall_s_from_start']
     timing = ran.get('loop_timing') or {}
     rate = timing.get('steps_per_s') or steps / loop
     return {'steps_per_second': rate, 'real_time_factor': rate * ts, 'steps_per_second_with_startup': steps / loop,

@@ -236,7 +236,7 @@ def run_side(side: Side, specs: list[NodeSpec], recorder: NodeSpec, out: Path, t
     finally:
         runner.end(sup)
     trips = watchdog_trips(sup.procs[plant].log.read_text(errors='replace'))
-    ran = {'domain_id': side.domain_id, 'loop_wall_time_s': t_done - t_loop, 'total_wall_time_s': t_done - t_start,
+    ran = {'domain_id': side.domain_id, 'wall_s_from_start': t_done - t_loop, 'total_wall_time_s': t_done - t_start,
            'commands': {n: p.argv for n, p in sup.procs.items()},
            'loop_timing': runner.loop_timing([sup.procs[plant].log]),
            'side': side.describe(), 'watchdog': [t.as_dict() for t in trips]}
