@@ -56,6 +56,7 @@ from hadamard_contact_ros.experiment.cli_args import (
 )
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.experiment.graph import NodeSpec
+from hadamard_contact_ros.experiment.progress import Progress
 from hadamard_contact_ros.params.yaml_file import load_params_file
 
 PLANTS = ('master_plant', 'slave_plant')
@@ -202,7 +203,9 @@ def _run(a: argparse.Namespace) -> int | None:
     if a.offline:
         return run_offline(a.config, a.controller, sets, out, a.storage, True, prog='bilateral')
     runs, metrics = {}, {}
+    progress = Progress(len(a.controller), 'bilateral')
     for name in a.controller:
+        progress.start(name)
         where = out if len(a.controller) == 1 else out / name
         print(f'bilateral: running {name} graph -> {where}', flush=True)
         summary = run_graph(a.config, name, sets, where, a.storage, a.processes, a.executor, a.timeout,
@@ -223,6 +226,7 @@ def _run(a: argparse.Namespace) -> int | None:
         verdict.check(where, seen)
         runner.check_valid(summary, a.allow_faults, 'bilateral')
         runs[name], metrics[name] = run, m
+        progress.finish_one()
         print(f'bilateral: {name}: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} steps/s '
               f'(real-time factor {summary["real_time_factor"]:.2f}); bag {where / "bag"}', flush=True)
     if len(a.controller) > 1:

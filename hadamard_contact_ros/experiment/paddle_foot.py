@@ -43,6 +43,7 @@ from hadamard_contact_ros.experiment import runner, verdict
 from hadamard_contact_ros.experiment.cli_args import Parser, add_common_args, default_out, out_problem, usage_error
 from hadamard_contact_ros.experiment.cli_args import foot_run_sets as run_sets
 from hadamard_contact_ros.experiment.errors import ExperimentError
+from hadamard_contact_ros.experiment.progress import Progress
 from hadamard_contact_ros.foot import topics as T
 from hadamard_contact_ros.foot.analysis import label_of, report_comparison, report_result, summary_line
 from hadamard_contact_ros.foot.bag_io import result_from_bag
@@ -140,10 +141,12 @@ def _run(a: argparse.Namespace) -> int:
         return run_offline(a.config, {icem: run_sets(a, icem) for icem in modes}, out, a.storage, True,
                            not a.no_figures, prog='paddle_foot')
     results, metrics = {}, {}
+    progress = Progress(len(modes), 'paddle_foot')
     for icem in modes:
         sets = run_sets(a, icem)
         name = 'icem' if icem else 'baseline'
         where = out if len(modes) == 1 else out / name
+        progress.start(name)
         print(f'paddle_foot: running the {name} graph -> {where}', flush=True)
         summary = run_graph(a.config, sets, where, a.storage, a.processes, a.executor, a.timeout,
                             a.start_timeout, a.max_stale_share, a.nice)
@@ -159,6 +162,7 @@ def _run(a: argparse.Namespace) -> int:
         verdict.check(where, seen)
         runner.check_valid(summary, a.allow_faults, 'paddle_foot')
         results[name], metrics[name] = r, m
+        progress.finish_one()
         print(f'paddle_foot: {name}: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} steps/s '
               f'(real-time factor {summary["real_time_factor"]:.2f}); bag {where / "bag"}', flush=True)
     if len(modes) > 1:
