@@ -4,7 +4,8 @@
 #   experiments/bilateral.sh [--controller modal|position_symmetric|position_symmetric_dob[,...]]
 #                            [--out DIR] [--duration SEC] [--storage mcap|sqlite3] [--offline]
 #                            [--processes per-node|per-side|one] [--nice N] [--executor events|single]
-#                            [--timing lockstep|free_running]
+#                            [--timing lockstep|free_running] [--allow-faults] [--start-timeout SEC]
+#                            [--max-stale-share F]
 #                            [--real-time-factor R] [--set NODE.PARAM=VALUE ...] [--timeout SEC]
 #                            [--side master|slave --domain-id N [--discovery subnet|localhost]]
 #

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from hadamard_contact_ros.bilateral.params import CONTROLLERS
+from hadamard_contact_ros.foot.config import CONTROLLER as FOOT_CONTROLLER
 from hadamard_contact_ros.foot.config import PLANT as FOOT_PLANT
 
 
@@ -94,4 +95,6 @@ def foot_run_sets(a: argparse.Namespace, icem: bool) -> list[str]:
         sets.append(f'terrain.seed={a.seed}')
     if getattr(a, 'real_time_factor', None) is not None:
         sets.append(f'{FOOT_PLANT}.real_time_factor={a.real_time_factor!r}')
+    if getattr(a, 'timing', None) is not None:
+        sets += [f'{FOOT_PLANT}.timing={a.timing}', f'{FOOT_CONTROLLER}.timing={a.timing}']
     return sets + list(a.set)

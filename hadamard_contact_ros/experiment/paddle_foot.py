@@ -3,7 +3,7 @@
     python -m hadamard_contact_ros.experiment.paddle_foot [--icem true|false|both]
         [--terrain flat|height_error|slope_lateral|slope_longitudinal|bump|random] [--steps N] [--seed S]
         [--out DIR] [--storage mcap|sqlite3] [--offline] [--processes per-node|per-side|one]
-        [--executor events|single]
+        [--executor events|single] [--timing lockstep|free_running]
         [--real-time-factor R] [--config FILE] [--set [NODE.]GROUP.NAME=VALUE ...] [--timeout SEC]
         [--start-timeout SEC] [--allow-faults] [--max-stale-share F]
 
@@ -112,6 +112,8 @@ def parser() -> argparse.ArgumentParser:
                     '(default: the params file\'s, height_error)')
     ap.add_argument('--steps', type=int, default=None, help='landings (default: the params file\'s, 4)')
     ap.add_argument('--seed', type=int, default=None, help='seed of the random terrain (default: 0)')
+    ap.add_argument('--timing', choices=('lockstep', 'free_running'), default=None,
+                    help='lockstep (default: the params file\'s) or free_running (docs/lockstep.md)')
     add_common_args(ap, config=DEFAULT_CONFIG, set_metavar='[NODE.]GROUP.NAME=VALUE',
                     set_help='any parameter, e.g. controller.kp=3000 or paddle_foot_plant.stall_timeout=60.0',
                     offline_help='run `simulate --system paddle_foot` instead',
