@@ -36,7 +36,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
-    install_requires=['setuptools', 'numpy', 'scipy', 'rosbags>=0.10', 'matplotlib', 'pyyaml'],
+    install_requires=['setuptools', 'numpy', 'scipy', 'rosbags>=0.10', 'mcap>=1.1', 'matplotlib', 'pyyaml'],
     zip_safe=True,
     maintainer='hadamard_contact_ros maintainers',
     maintainer_email='maintainers@hadamard-contact-ros.invalid',

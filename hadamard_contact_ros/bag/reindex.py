@@ -4,8 +4,9 @@
 For a bag whose files were cut short (a recorder killed while flushing, a full disk, a copy that stopped)
 or whose metadata.yaml is missing or stale. The storage files are read tolerantly, without metadata.yaml:
 
-* ``.mcap``: records are walked front to back; every chunk that is complete and whose CRC matches is kept,
-  reading stops at the first damaged or missing record. Schemas and channels give the connections (type,
+* ``.mcap``: records are walked front to back (the ``mcap`` package's stream reader); every chunk that is
+  complete and whose CRC matches is kept, reading stops at the first damaged or missing record. Schemas and channels
+  give the connections (type,
   definition, ``offered_qos_profiles`` and ``topic_type_hash`` from the channel metadata).
 * ``.db3``: opened normally, so SQLite rolls back a transaction that was cut (a hot journal), then read
   whole (``.db3.zstd`` is decompressed first).
@@ -21,7 +22,6 @@ import sqlite3
 import struct
 import sys
 import tempfile
-import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,81 +50,46 @@ class _Topic:
     encoding: str = 'cdr'
 
 
-def _string(b: bytes, pos: int) -> tuple[str, int]:
-    (n,) = struct.unpack_from('<I', b, pos)
-    return b[pos + 4:pos + 4 + n].decode(), pos + 4 + n
-
-
-def _string_map(b: bytes, pos: int) -> dict[str, str]:
-    (n,) = struct.unpack_from('<I', b, pos)
-    end, pos, out = pos + 4 + n, pos + 4, {}
-    while pos < end:
-        k, pos = _string(b, pos)
-        v, pos = _string(b, pos)
-        out[k] = v
-    return out
-
-
 def _mcap_messages(path: Path, topics: dict[tuple[str, int], _Topic]) -> Iterator[tuple[_Topic, int, bytes]]:
-    """Messages of every complete chunk of ``path`` (and loose messages), stopping at the first damage."""
-    data = path.read_bytes()
-    if not data.startswith(MAGIC):
-        raise NotABagError(f'{path} is not an MCAP file (bad magic)')
-    pos = len(MAGIC)
-    schemas: dict[int, tuple[str, str]] = {}
-    key = path.name
+    """Messages of every complete chunk of ``path`` (and loose messages), stopping at the first damage.
 
-    def messages(records: bytes) -> Iterator[tuple[_Topic, int, bytes]]:
-        p = 0
-        while p + 9 <= len(records):
-            op, n = records[p], struct.unpack_from('<Q', records, p + 1)[0]
-            body = records[p + 9:p + 9 + n]
-            p += 9 + n
-            yield from handle(op, body)
+    The records come from the ``mcap`` package's stream reader, which checks each chunk's CRC before it
+    hands out the chunk's records (all of a chunk or nothing); a record cut short or damaged ends the read."""
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, DataEnd, Footer, Message, Schema
+    from mcap.stream_reader import StreamReader
 
-    def handle(op: int, body: bytes) -> Iterator[tuple[_Topic, int, bytes]]:
-        if op == 0x03:
-            (sid,) = struct.unpack_from('<H', body, 0)
-            name, p = _string(body, 2)
-            _, p = _string(body, p)
-            (n,) = struct.unpack_from('<I', body, p)
-            schemas[sid] = (name, body[p + 4:p + 4 + n].decode())
-        elif op == 0x04:
-            cid, sid = struct.unpack_from('<HH', body, 0)
-            topic, p = _string(body, 4)
-            enc, p = _string(body, p)
-            meta = _string_map(body, p)
-            name, msgdef = schemas.get(sid, ('', ''))
-            qos = yaml.safe_load(meta.get('offered_qos_profiles') or '[]') or []
-            topics[(key, cid)] = _Topic(topic, name, msgdef, qos, meta.get('topic_type_hash', ''), enc)
-        elif op == 0x05:
-            cid, _, log_time = struct.unpack_from('<HIQ', body, 0)
-            t = topics.get((key, cid))
-            if t is not None:
-                yield t, log_time, body[22:]
-        elif op == 0x06:
-            _, _, size, crc = struct.unpack_from('<QQQI', body, 0)
-            comp, p = _string(body, 28)
-            (n,) = struct.unpack_from('<Q', body, p)
-            raw = body[p + 8:p + 8 + n]
-            if comp == 'zstd':
-                raw = zstd.decompress(raw)
-            elif comp:
-                raise BagError(f'{path}: chunk compression {comp!r} is not supported')
-            if len(raw) != size or (crc and zlib.crc32(raw) != crc):
-                raise ValueError('chunk damaged')
-            yield from list(messages(raw))  # all of a chunk or nothing
-
-    while pos + 9 <= len(data):
-        op, n = data[pos], struct.unpack_from('<Q', data, pos + 1)[0]
-        if op in (0x0C, 0x0F, 0x02) or pos + 9 + n > len(data):  # tail, or cut short
-            return
-        try:
-            items = list(handle(op, data[pos + 9:pos + 9 + n]))
-        except (ValueError, struct.error, UnicodeDecodeError, zstd.ZstdError, yaml.YAMLError):
-            return
-        yield from items
-        pos += 9 + n
+    with open(path, 'rb') as f:
+        if f.read(len(MAGIC)) != MAGIC:
+            raise NotABagError(f'{path} is not an MCAP file (bad magic)')
+        f.seek(0)
+        records = StreamReader(f, validate_crcs=True).records
+        schemas: dict[int, tuple[str, str]] = {}
+        key = path.name
+        while True:
+            try:
+                record = next(records)
+            except StopIteration:
+                return
+            except (McapError, ValueError, EOFError, struct.error, UnicodeDecodeError, OSError):
+                return  # damaged or cut short: keep what came before
+            if isinstance(record, Schema):
+                schemas[record.id] = (record.name, record.data.decode(errors='replace'))
+            elif isinstance(record, Channel):
+                name, msgdef = schemas.get(record.schema_id, ('', ''))
+                try:
+                    qos = yaml.safe_load(record.metadata.get('offered_qos_profiles') or '[]') or []
+                except yaml.YAMLError:
+                    qos = []
+                topics[(key, record.id)] = _Topic(record.topic, name, msgdef, qos,
+                                                  record.metadata.get('topic_type_hash', ''),
+                                                  record.message_encoding)
+            elif isinstance(record, Message):
+                t = topics.get((key, record.channel_id))
+                if t is not None:
+                    yield t, record.log_time, record.data
+            elif isinstance(record, (DataEnd, Footer)):
+                return
 
 
 def _db3_messages(path: Path, topics: dict[tuple[str, int], _Topic]) -> Iterator[tuple[_Topic, int, bytes]]:
