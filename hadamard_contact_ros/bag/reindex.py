@@ -5,9 +5,9 @@ For a bag whose files were cut short (a recorder killed while flushing, a full d
 or whose metadata.yaml is missing or stale. The storage files are read tolerantly, without metadata.yaml:
 
 * ``.mcap``: records are walked front to back (the ``mcap`` package's stream reader); every chunk that is
-  complete and whose CRC matches is kept, reading stops at the first damaged or missing record. Schemas and channels
-  give the connections (type,
-  definition, ``offered_qos_profiles`` and ``topic_type_hash`` from the channel metadata).
+  complete and whose CRC matches is kept, reading stops at the first damaged or missing record. Schemas
+  and channels give the connections (type, definition, ``offered_qos_profiles`` and ``topic_type_hash``
+  from the channel metadata).
 * ``.db3``: opened normally, so SQLite rolls back a transaction that was cut (a hot journal), then read
   whole (``.db3.zstd`` is decompressed first).
 
