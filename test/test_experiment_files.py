@@ -1,5 +1,5 @@
-"""``write_atomic``: a reader polling a file that the runner rewrites sees a whole version, never a part
-(a CI run once read ``logs/pids.json`` as ``''`` mid-write)."""
+"""``write_atomic``: a reader polling a file that the runner rewrites (``logs/pids.json``) sees a whole
+version, never a part."""
 
 from __future__ import annotations
 

@@ -195,7 +195,7 @@ def test_free_running_refuses_stamps_far_ahead(free_nodes):
 
 def test_lockstep_step_zero_waits_start_timeout_then_later_steps_stall_timeout(lockstep_nodes):
     """Step 0's inputs need the whole graph started (the other plant may start seconds later on a loaded
-    machine: a CI run once gave up there after a 3 s stall_timeout), so step 0 gets start_timeout; a later
+    machine, longer than a short stall_timeout), so step 0 gets start_timeout; a later
     step without progress gives up after stall_timeout."""
     plant, _, clock = lockstep_nodes
     clock.now += 19.0

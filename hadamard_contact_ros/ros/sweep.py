@@ -1,9 +1,9 @@
 """Take what a subscription holds even if the executor was not told about it.
 
 rclpy's EventsExecutor takes as many messages as the middleware's "new data" events counted. Under load,
-with a reader that joins late and receives a transient-local history in a burst, we measured events that
-went missing: a recorder kept a few hundred messages unread in its reader until it closed (the count in
-the bag fell short of what was published, with no lost-message event). A periodic sweep that takes every
+with a reader that joins late and receives a transient-local history in a burst, such events can go
+missing: a recorder then keeps messages unread in its reader until it closes (the bag holds fewer than
+were published, with no lost-message event). A periodic sweep that takes every
 subscription until it is empty makes delivery independent of that count; taking is cheap when nothing is
 there, and an event that comes later for a message already taken finds nothing and is skipped.
 
