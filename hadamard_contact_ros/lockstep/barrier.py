@@ -163,8 +163,12 @@ class Responder(Generic[A]):
             if self.next_step in self._complete:
                 out.append(self._answer(self.next_step))
                 continue
-            if not self._complete or not flush and max(self._complete) < self.next_step + self.replay_window:
+            if not self._complete:
                 break
+            if not flush:
+                assert self.replay_window is not None  # only a replay responder drains without flushing
+                if max(self._complete) < self.next_step + self.replay_window:
+                    break
             first = min(self._complete)
             self._skip_to(first)
         if flush and self._pending:

@@ -173,5 +173,5 @@ def run_timing(bag: str | Path, node: str) -> str | None:
     for section in (node, '**'):
         params = (doc.get(section) or {}).get('ros__parameters') if isinstance(doc.get(section), dict) else None
         if isinstance(params, dict) and params.get('timing') in ('lockstep', 'free_running'):
-            return params['timing']
+            return str(params['timing'])
     return 'lockstep'

@@ -64,6 +64,7 @@ class LatencyStats:
             raise ValueError(f'quantile {q} outside [0, 1]')
         if not self.count:
             return None
+        assert self.max_ns is not None  # set by the first sample
         rank = max(1, math.ceil(q * self.count))  # the rank-th smallest sample
         seen = 0
         for i, c in enumerate(self._bins):
@@ -78,6 +79,7 @@ class LatencyStats:
         qs = list(qs)
         if not self.count:
             return [None] * len(qs)
+        assert self.max_ns is not None  # set by the first sample
         order = sorted(range(len(qs)), key=lambda j: qs[j])
         out: list[int | None] = [None] * len(qs)
         ranks = [max(1, math.ceil(qs[j] * self.count)) for j in order]
@@ -99,7 +101,10 @@ class LatencyStats:
     def summary_ms(self) -> dict[str, float | int | None]:
         """``count`` and mean / median / p90 / p99 / p99.9 / max in milliseconds (None without samples)."""
         p50, p90, p99, p999 = self.quantiles_ns((0.5, 0.9, 0.99, 0.999))
-        ms = lambda ns: None if ns is None else ns / 1e6  # noqa: E731
+
+        def ms(ns: float | None) -> float | None:
+            return None if ns is None else ns / 1e6
+
         return {'count': self.count, 'mean': ms(self.mean_ns), 'median': ms(p50), 'p90': ms(p90),
                 'p99': ms(p99), 'p99.9': ms(p999), 'max': ms(self.max_ns)}
 

@@ -36,7 +36,7 @@ class LoopParams:
                                 'plant\'s own step is refused as future (the plants start their first period '
                                 'at a common instant, so their step counts agree to within one)', low=0,
                                 high=1000, read_only=True)
-    expected_publishers: tuple = param((), EXPECTED_PUBLISHERS, read_only=True)
+    expected_publishers: tuple[str, ...] = param((), EXPECTED_PUBLISHERS, read_only=True)
     start_time: float = param(0.0, 'system time (s since the epoch) at which step 0 begins, set before '
                               'activate so that every plant of a run starts at the same instant; 0 = as soon '
                               'as active and connected', unit='s', low=0.0, high=1e11)
@@ -58,7 +58,7 @@ class ResponderParams:
                             low=0.0, high=1e6, read_only=True)
     answer_cache: int = param(64, 'answered steps kept for re-publishing on a re-sent input', low=1,
                               high=100000, read_only=True)
-    expected_publishers: tuple = param((), EXPECTED_PUBLISHERS, read_only=True)
+    expected_publishers: tuple[str, ...] = param((), EXPECTED_PUBLISHERS, read_only=True)
     replay: bool = param(False, 'lockstep answers to a replay of recorded inputs (ros2 bag play, bag_player), '
                          'no plant waiting: each complete step is answered in step order, and a step that '
                          'never completes is skipped and counted (missed_steps, named in the log) instead of '

@@ -27,7 +27,7 @@ def _flatten(d: dict[str, Any], prefix: str = '') -> dict[str, Any]:
     return out
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
+class _UniqueKeyLoader(yaml.SafeLoader):  # type: ignore[misc]  # yaml is untyped here: SafeLoader is Any
     """``yaml.SafeLoader`` that refuses a key given twice in one mapping (YAML would keep the last one
     silently, so a value meant to be changed may not be the one used)."""
 
@@ -40,7 +40,8 @@ class _UniqueKeyLoader(yaml.SafeLoader):
                 raise yaml.constructor.ConstructorError(
                     None, None, f'key {key!r} given twice (lines {seen[key]} and {line})', key_node.start_mark)
             seen[key] = line
-        return super().construct_mapping(node, deep)
+        mapping: dict[Any, Any] = super().construct_mapping(node, deep)
+        return mapping
 
 
 def parse_yaml(text: str, what: str) -> Any:
