@@ -9,7 +9,7 @@ bag time; a step recorded twice (a re-sent state) must carry the same data, else
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +33,8 @@ def _stamp(ns: int) -> dict[str, int]:
     return {'sec': ns // 1_000_000_000, 'nanosec': ns % 1_000_000_000}
 
 
-def _joint_state(ns: int, names, position=(), velocity=(), effort=(), frame_id: str = '') -> dict[str, Any]:
+def _joint_state(ns: int, names: Iterable[str], position: Iterable[float] = (), velocity: Iterable[float] = (),
+                 effort: Iterable[float] = (), frame_id: str = '') -> dict[str, Any]:
     return {'header': {'stamp': _stamp(ns), 'frame_id': frame_id}, 'name': list(names),
             'position': [float(v) for v in position], 'velocity': [float(v) for v in velocity],
             'effort': [float(v) for v in effort]}
@@ -132,8 +133,9 @@ def _period(stamps: list[int], path: str | Path) -> float:
     return Counter(gaps).most_common(1)[0][0] / 1e9
 
 
-def run_from_bag(path: str | Path, ts: float | None = None, accept=None, hold: bool = False,
-                 conflicts: str = 'raise', report: dict | None = None, steps: int | None = None) -> BilateralRun:
+def run_from_bag(path: str | Path, ts: float | None = None, accept: Callable[[str, Any], bool] | None = None,
+                 hold: bool = False, conflicts: str = 'raise', report: dict[str, Any] | None = None,
+                 steps: int | None = None) -> BilateralRun:
     """The run recorded in a bilateral bag (raises :class:`BagError` saying what is missing).
 
     ``accept(topic, msg) -> bool``, if given, selects the messages to use (e.g. to leave out what a test's

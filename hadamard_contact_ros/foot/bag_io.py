@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -50,7 +50,8 @@ def _stamp(ns: int) -> dict[str, int]:
     return {'sec': ns // 1_000_000_000, 'nanosec': ns % 1_000_000_000}
 
 
-def _joint_state(ns: int, names, position=(), velocity=(), effort=()) -> dict[str, Any]:
+def _joint_state(ns: int, names: Iterable[str], position: Iterable[float] = (), velocity: Iterable[float] = (),
+                 effort: Iterable[float] = ()) -> dict[str, Any]:
     return {'header': {'stamp': _stamp(ns), 'frame_id': T.FRAME}, 'name': list(names),
             'position': [float(v) for v in position], 'velocity': [float(v) for v in velocity],
             'effort': [float(v) for v in effort]}
@@ -148,7 +149,7 @@ def config_from_bag(path: str | Path, parameters: dict[str, dict[str, Any]]) -> 
         raise BagError(f'{path}: the recorded parameters do not make a run: {e}') from None
 
 
-def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict | None = None,
+def result_from_bag(path: str | Path, conflicts: str = 'raise', report: dict[str, Any] | None = None,
                     config: FootSimConfig | None = None, steps: int | None = None,
                     free_running: bool | None = None) -> FootResult:
     """The run recorded in a paddle-foot bag (raises :class:`BagError` saying what is missing).
