@@ -16,6 +16,7 @@ import importlib
 import sys
 from collections.abc import Callable, Sequence
 
+from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from hadamard_contact_ros.ros.runtime import run
@@ -37,10 +38,10 @@ SYSTEMS = {
 }
 
 
-def factory(name: str) -> Callable[[argparse.Namespace], object]:
+def factory(name: str) -> Callable[[argparse.Namespace], Node]:
     module, cls, args = NODES[name]
 
-    def make(opts: argparse.Namespace) -> object:
+    def make(opts: argparse.Namespace) -> Node:
         return getattr(importlib.import_module(module), cls)(*args)
     return make
 

@@ -20,6 +20,7 @@ import signal
 import stat
 import threading
 import time
+from collections.abc import Mapping
 
 ENV_FD = 'HCR_LIFELINE_FD'
 ENV_PDEATHSIG = 'HCR_PDEATHSIG'
@@ -37,7 +38,7 @@ def die_with_parent(parent: int) -> None:
         os.kill(os.getpid(), signal.SIGTERM)
 
 
-def watch(env: dict[str, str] | None = None) -> threading.Thread | None:
+def watch(env: Mapping[str, str] | None = None) -> threading.Thread | None:
     """Ask for the parent-death signal if the environment says so, and start the watcher if it names a
     lifeline; the watcher thread, or None."""
     env = os.environ if env is None else env

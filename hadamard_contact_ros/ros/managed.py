@@ -23,7 +23,7 @@ and the one line, as an unmanaged node would.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, TypeGuard
 
 from lifecycle_msgs.msg import State
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
@@ -179,7 +179,7 @@ class StartFailed(Exception):
     """An autostarted node could not be configured (not for a parameter) or activated; one line."""
 
 
-def is_managed(node: Any) -> bool:
+def is_managed(node: object) -> TypeGuard[ManagedNode]:
     return isinstance(node, ManagedNode)
 
 

@@ -12,7 +12,8 @@ saves rclpy's conversion between C and Python messages on every take and publish
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
@@ -31,6 +32,7 @@ class Rejected(ValueError):
 
 def decoder(msg_type: type):
     """A function ``bytes -> message`` for a raw subscription of ``msg_type``; it raises :class:`Rejected`."""
+    decode: Callable[[Any], Any]
     if msg_type is JointState:
         decode = cdr.decode_joint_state
     elif msg_type is WrenchStamped:

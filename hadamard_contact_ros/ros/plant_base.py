@@ -51,6 +51,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 
@@ -113,8 +114,8 @@ class SteppedPlantNode(ManagedNode):
         self.state_topic = state_topic
         self.done = False
         self.exit_code = 0
-        self._gate_timer = None
-        self._watch_timer = None
+        self._gate_timer: Timer | None = None
+        self._watch_timer: Timer | None = None
         self._started = False
 
     def configure(self) -> None:
@@ -196,6 +197,7 @@ class SteppedPlantNode(ManagedNode):
             self._start_ticker(self.loop.value)
         else:
             self._publish(self.step)
+            assert self._watch_timer is not None  # lockstep: checked above
             self._watch_timer.reset()
         self.get_logger().info(f'resumed at step {self.step}')
 
@@ -270,7 +272,7 @@ class SteppedPlantNode(ManagedNode):
     def _on_input(self, name: str, k: int, value: Any) -> None:
         if self.loop.value.timing == 'free_running':
             window = self._windows[name]
-            verdict = window.offer(self.step, k)
+            verdict: Stamp | Offer = window.offer(self.step, k)
             if verdict is Stamp.ACCEPTED:
                 self._latest[name] = (k, value)
                 self._fresh.add(name)
@@ -318,6 +320,7 @@ class SteppedPlantNode(ManagedNode):
                 self._last_send = now
                 self.get_logger().info('waiting to start for ' + ', '.join(waiting))
             return
+        assert self._gate_timer is not None  # the timer that calls this
         self._gate_timer.cancel()
         delay = lp.start_time - time.time()
         if delay > START_EARLY:
@@ -327,6 +330,7 @@ class SteppedPlantNode(ManagedNode):
         self._start()
 
     def _start_at(self) -> None:
+        assert self._gate_timer is not None  # the timer that calls this
         self._gate_timer.cancel()
         start = self.loop.value.start_time
         if start - time.time() > START_SPIN:
@@ -359,6 +363,7 @@ class SteppedPlantNode(ManagedNode):
             self._step_ns.append(time.monotonic_ns())
         self.publish_state(k)
         if self.clock_pub is not None:
+            assert self._clock_writer is not None  # set_time_grid comes before any step
             self.clock_pub.publish(self._clock_writer.fill(k))
         self._last_send = time.monotonic()
 

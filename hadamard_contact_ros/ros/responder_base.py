@@ -136,21 +136,23 @@ class ResponderNode(ManagedNode):
             if free:
                 self._free(name, k, value)
                 return
-            missed = self.responder.gaps.count
-            verdict, answers = self.responder.offer(name, k, value)
+            r = self.responder
+            assert r is not None  # set by start_responding before the subscriptions that call this
+            missed = r.gaps.count
+            verdict, answers = r.offer(name, k, value)
             if verdict is Offer.FUTURE and self.last_step is not None and k > self.last_step:
                 self.rejects.warn('future', f'{spec.topic}: input for step {k}, beyond the run (last step '
                                   f'{self.last_step}); refused')
             elif verdict is Offer.FUTURE and (self.last_step is None or k < self.last_step):
                 self.rejects.warn('future', f'{spec.topic}: input for step {k}, but the next step to answer is '
-                                  f'{self.responder.next_step}; refused (a plant restarted, or this node joined '
+                                  f'{r.next_step}; refused (a plant restarted, or this node joined '
                                   f'a run in progress and cannot continue its state)')
             elif verdict is Offer.STALE:
                 self.rejects.warn('stale', f'{spec.topic}: input for step {k}, already passed (next step '
-                                  f'{self.responder.next_step}); dropped')
-            if self.responder.gaps.count != missed:
+                                  f'{r.next_step}); dropped')
+            if r.gaps.count != missed:
                 self.rejects.warn('missed', f'replay: steps never complete, skipped: '
-                                  f'{self.responder.gaps.text()}')
+                                  f'{r.gaps.text()}')
             for step, answer in answers:
                 self._publish_answer(step, answer)
         return cb

@@ -35,6 +35,7 @@ from collections.abc import Callable
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.timer import Timer
 
 CLOCKS = ('thread', 'timer')
 SWITCH_INTERVAL = 0.0005
@@ -82,7 +83,7 @@ class Ticker:
         self.first_tick_ns: int | None = None
         """Monotonic instant of the first period (for comparing the plants' start)."""
         self._stop = threading.Event()
-        self._timer = None
+        self._timer: Timer | None = None
         self._thread: threading.Thread | None = None
 
     def start(self) -> None:
