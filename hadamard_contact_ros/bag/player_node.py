@@ -321,6 +321,7 @@ class BagPlayer(Node):
     def _publish_clock(self, bag_ns: int) -> None:
         msg = self._clock_msg
         msg.clock.sec, msg.clock.nanosec = bag_ns // 1_000_000_000, bag_ns % 1_000_000_000
+        assert self.clock_pub is not None  # created when clock or clock_topics asks for /clock
         self.clock_pub.publish(msg)
 
     def _play_once(self) -> None:

@@ -23,7 +23,7 @@ Types missing from the Jazzy typestore are registered from the definitions store
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -53,7 +53,7 @@ class TopicInfo:
     msgtype: str
     message_count: int
     type_hash: str
-    offered_qos_profiles: list[dict[str, Any]] = field(default_factory=list)
+    offered_qos_profiles: Sequence[Mapping[str, Any]] = field(default_factory=list)
     """v9 dicts (see :class:`~.metadata.QosDict`)."""
 
 

@@ -43,10 +43,10 @@ import time
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import QoSSubscriptionEventType, SubscriptionEventCallbacks
+from rclpy.event_handler import EventHandler, QoSSubscriptionEventType, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import qos_policy_name_from_kind
 from rclpy.time import Time
@@ -96,7 +96,7 @@ def set_nice(value: int) -> str | None:
 
 def is_stamped(cls: type) -> bool:
     """Whether messages of the rclpy class ``cls`` begin with a ``std_msgs/Header``."""
-    fields = iter(cls.get_fields_and_field_types().values())
+    fields = iter(cls.get_fields_and_field_types().values())  # type: ignore[attr-defined]  # generated, untyped
     return next(fields, None) == 'std_msgs/Header'
 
 
@@ -214,7 +214,7 @@ class BagRecorder(Node):
         self._subs: dict[str, Any] = {}
         self._lost_handlers: list[tuple[str, Any]] = []
         self._skipped: set[str] = set()
-        self._clock = self.get_clock()
+        # self._clock: the node's ROSClock (rclpy's Node keeps it there; get_clock() returns it)
         self._sim_time = self._clock.ros_time_is_active
         self._by_stamp = p.bag_time == 'header'
         self._tick_ns: int | None = None
@@ -247,9 +247,9 @@ class BagRecorder(Node):
     def _subscribe(self, name: str, msgtype: str, infos: list[Any]) -> None:
         cls = message_class(msgtype)
         offers = [i.qos_profile for i in infos]
-        type_hash = str(infos[0].topic_type_hash)
-        if not type_hash.startswith('RIHS01_') or set(type_hash[7:]) <= {'0'}:
-            type_hash = None  # middleware gave none: compute it
+        given = str(infos[0].topic_type_hash)
+        # None when the middleware gave none: the writer computes it
+        type_hash = given if given.startswith('RIHS01_') and not set(given[7:]) <= {'0'} else None
         conn = self.bag.add_connection(name, msgtype, [qos_to_dict(q) for q in offers], type_hash,
                                        msgdef=ensure_definition(msgtype))
         events = SubscriptionEventCallbacks(message_lost=lambda ev: None)
@@ -260,15 +260,17 @@ class BagRecorder(Node):
             on_data = self._on_stamped
         else:
             on_data = self._on_message
-        sub = self.create_subscription(cls, name, lambda data, c=conn: on_data(c, data),
-                                       request_qos(offers), raw=True, event_callbacks=events)
+
+        def on_raw(data: bytes) -> None:
+            on_data(conn, data)
+        sub = self.create_subscription(cls, name, on_raw, request_qos(offers), raw=True, event_callbacks=events)
         # The event statuses (message lost, and rclpy's default incompatible QoS/type handlers) are polled
         # in the flush timer instead of being left to the executor: under a flood the EventsExecutor
         # (rclpy 7.1) kept re-dispatching message_lost with no change and never returned from spin_once,
         # so the recorder hung on SIGINT. rclpy has no public call that reads a status outside an executor,
         # hence the private flag in _poll_lost; the public alternative, the SingleThreadedExecutor, costs
         # more CPU per message (module doc).
-        for handler in sub.event_handlers:
+        for handler in cast('list[EventHandler]', sub.event_handlers):  # rclpy 7.1 annotates the list as one
             self.remove_waitable(handler)
             self._lost_handlers.append((name, handler))
         self._subs[name] = sub
@@ -287,7 +289,7 @@ class BagRecorder(Node):
         (``python -m bench.recorder --only cpu``: ``events + time source``)."""
         source = getattr(self, '_time_source', None)
         sub = getattr(source, '_clock_sub', None)
-        if self._tick_ns is not None and sub is not None:
+        if self._tick_ns is not None and source is not None and sub is not None:
             self.destroy_subscription(sub)
             source._clock_sub = None  # rclpy subscribes again if use_sim_time is switched off and on
 

@@ -17,12 +17,12 @@ from __future__ import annotations
 import importlib
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSPolicyEnum, QoSProfile, ReliabilityPolicy
 from rosbags.typesys import get_types_from_msg
 from rosbags.typesys.base import Nodetype
 
@@ -48,7 +48,7 @@ def _duration(t: md.QosTime) -> Duration:
     return Duration(nanoseconds=min(ns, md.INFINITE_NS))
 
 
-_ENUMS = {
+_ENUMS: dict[str, tuple[type[QoSPolicyEnum], dict[str, QoSPolicyEnum]]] = {
     'reliability': (ReliabilityPolicy, {'reliable': ReliabilityPolicy.RELIABLE,
                                         'best_effort': ReliabilityPolicy.BEST_EFFORT}),
     'durability': (DurabilityPolicy, {'volatile': DurabilityPolicy.VOLATILE,
@@ -58,7 +58,7 @@ _ENUMS = {
 }
 
 
-def qos_from_dict(q: dict[str, Any], depth: int) -> QoSProfile:
+def qos_from_dict(q: Mapping[str, Any], depth: int) -> QoSProfile:
     """A publisher profile from a recorded offer; unknown/system-default policies become ROS defaults."""
     def pick(key: str, default: Any) -> Any:
         return _ENUMS[key][1].get(str(q.get(key, '')), default)
@@ -83,7 +83,7 @@ def request_qos(offers: Sequence[QoSProfile]) -> QoSProfile:
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
-def offer_qos(offers: Sequence[dict[str, Any]], depth: int) -> QoSProfile:
+def offer_qos(offers: Sequence[Mapping[str, Any]], depth: int) -> QoSProfile:
     keys = ('reliability', 'durability', 'deadline', 'liveliness', 'liveliness_lease_duration')
     if offers and all(all(o.get(k) == offers[0].get(k) for k in keys) for o in offers):
         return qos_from_dict(offers[0], depth)

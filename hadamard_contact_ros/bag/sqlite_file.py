@@ -16,6 +16,9 @@ import errno
 import sqlite3
 from pathlib import Path
 
+SQLITE_FULL = 13
+"""sqlite3.h's result code for a full disk (the ``sqlite3`` module names it from Python 3.11 on)."""
+
 SCHEMA = """
 CREATE TABLE schema(schema_version INTEGER PRIMARY KEY, ros_distro TEXT NOT NULL);
 CREATE TABLE metadata(id INTEGER PRIMARY KEY, metadata_version INTEGER NOT NULL, metadata TEXT NOT NULL);
@@ -65,7 +68,7 @@ class SqliteFile:
         """Roll the open transaction back (the database stays at the last commit); the error as an OSError."""
         if self._conn.in_transaction:
             self._conn.rollback()
-        full = getattr(e, 'sqlite_errorcode', None) == sqlite3.SQLITE_FULL or 'full' in str(e)
+        full = getattr(e, 'sqlite_errorcode', None) == SQLITE_FULL or 'full' in str(e)
         return OSError(errno.ENOSPC if full else errno.EIO, 'No space left on device' if full else f'sqlite3: {e}')
 
     def write(self, topic_id: int, timestamp: int, data: bytes | memoryview) -> None:

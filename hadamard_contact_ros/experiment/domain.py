@@ -18,6 +18,7 @@ import os
 import random
 import tempfile
 from pathlib import Path
+from typing import IO
 
 FIRST, LAST = 1, 101
 
@@ -36,6 +37,8 @@ def domain_env(domain_id: int, discovery: str, base: dict[str, str] | None = Non
 
 class DomainLease:
     """Holds a domain id until :meth:`release` (or process exit) and every child given :attr:`fd` exits."""
+
+    _fh: IO[str] | None
 
     def __init__(self, preferred: int | None = None) -> None:
         ids = list(range(FIRST, LAST + 1))
@@ -58,14 +61,16 @@ class DomainLease:
     @property
     def fd(self) -> int:
         """The lock's file descriptor, for children that must hold the id as long as they live."""
+        assert self._fh is not None, 'the lease is released'
         return self._fh.fileno()
 
     def env(self, base: dict[str, str] | None = None) -> dict[str, str]:
         return domain_env(self.domain_id, 'LOCALHOST', base)
 
     def release(self) -> None:
-        if getattr(self, '_fh', None) is not None:
-            self._fh.close()  # the lock goes with the last descriptor of it (children may hold one)
+        fh = getattr(self, '_fh', None)
+        if fh is not None:
+            fh.close()  # the lock goes with the last descriptor of it (children may hold one)
             self._fh = None
 
     def __enter__(self) -> DomainLease:

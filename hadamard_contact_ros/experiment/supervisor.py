@@ -155,7 +155,7 @@ class Supervisor:
                 _signal_group(p.pid, signal.SIGKILL)  # stray children of an exited node
         exits = {n: q.poll() for n, q in self.procs.items() if q.poll() is not None}
         write_atomic(self.logs / 'exits.json', json.dumps(exits) + '\n')
-        return {p.name: p.poll() for p in procs}
+        return {p.name: p.popen.wait() for p in procs}  # each has exited (above): wait() returns its code
 
     def close(self) -> None:
         """Drop the lifeline: every child still running starts stopping on its own."""
