@@ -92,6 +92,7 @@ class PaddleFootPlantNode(SteppedPlantNode):
 
     def publish_state(self, k: int) -> None:
         m0, m1 = self.measurements(k)
+        assert m0.applied is not None and m1.applied is not None  # FootPlant.measure() always reports it
         self.pub_state.publish(self.w_state.fill(k, (*m0.q, *m1.q), (*m0.qd, *m1.qd), (*m0.applied, *m1.applied)))
         self.pub_gaps.publish(self.w_corners.fill(k, position=(*m0.gaps, *m1.gaps)))
         self.pub_forces.publish(self.w_corners.fill(k, effort=(*m0.forces, *m1.forces)))

@@ -43,6 +43,7 @@ from hadamard_contact_ros.bilateral.bag_io import run_from_bag
 from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, NODES, load_config, parse_overrides
 from hadamard_contact_ros.bilateral.offline import check_steps, run_offline
 from hadamard_contact_ros.bilateral.report import report_comparison, report_run
+from hadamard_contact_ros.bilateral.simulate import BilateralRun
 from hadamard_contact_ros.experiment import processes as P
 from hadamard_contact_ros.experiment import runner, sides, verdict
 from hadamard_contact_ros.experiment.cli_args import (
@@ -213,9 +214,12 @@ def _run(a: argparse.Namespace) -> int | None:
                   f'steps/s; the slave side records the bag; wrote {where}', flush=True)
             return 0
         cfg = load_config(a.config, parse_overrides(sets))
-        run, seen = verdict.read_run('bilateral', where, lambda rep, where=where, ts=cfg.master.ts,
-                                     steps=summary['steps']: run_from_bag(
-            where / 'bag', ts, hold=a.timing == 'free_running', conflicts='first', report=rep, steps=steps))
+
+        def read(rep: dict[str, Any], where: Path = where, ts: float = cfg.master.ts,
+                 steps: int = summary['steps']) -> BilateralRun:
+            return run_from_bag(where / 'bag', ts, hold=a.timing == 'free_running', conflicts='first', report=rep,
+                                steps=steps)
+        run, seen = verdict.read_run('bilateral', where, read)
         m = report_run(run, where, name, cfg.wall.position if cfg.wall.enabled else None,
                        {'source': 'graph', 'steps_per_second': summary['steps_per_second'],
                         'real_time_factor': summary['real_time_factor'], 'valid': summary['valid'],

@@ -59,6 +59,7 @@ from hadamard_contact_ros.foot.config import (
 from hadamard_contact_ros.foot.offline import ICEM_CHOICES as MODES
 from hadamard_contact_ros.foot.offline import run_offline
 from hadamard_contact_ros.foot.params import TERRAINS
+from hadamard_contact_ros.foot.simulate import FootResult
 from hadamard_contact_ros.foot.walking import WalkingPattern
 
 ALL_IN_ONE = 'paddle_foot_graph'
@@ -149,9 +150,11 @@ def _run(a: argparse.Namespace) -> int:
                             a.start_timeout, a.max_stale_share, a.nice)
         (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
         free = effective_sections(a.config, sets)[PLANT].get('timing') == 'free_running'
-        r, seen = verdict.read_run('paddle_foot', where, lambda rep, where=where, steps=summary['steps'],
-                                   free=free: result_from_bag(
-            where / 'bag', conflicts='first', report=rep, steps=steps, free_running=free))
+
+        def read(rep: dict[str, Any], where: Path = where, steps: int = summary['steps'],
+                 free: bool = free) -> FootResult:
+            return result_from_bag(where / 'bag', conflicts='first', report=rep, steps=steps, free_running=free)
+        r, seen = verdict.read_run('paddle_foot', where, read)
         m = report_result(r, where, label_of(r), {'source': 'graph', 'steps_per_second': summary['steps_per_second'],
                                                   'real_time_factor': summary['real_time_factor'],
                                                   'valid': summary['valid'], 'reasons': summary['reasons'],
