@@ -9,13 +9,13 @@ package_name = 'hadamard_contact_ros'
 
 # Executables: name -> module:function. Nodes first, then offline tools.
 EXECUTABLES = {
-    'master_plant': 'sim_nodes.plant_node:main_master',
-    'slave_plant': 'sim_nodes.plant_node:main_slave',
-    'operator': 'sim_nodes.operator_node:main',
-    'environment': 'sim_nodes.environment_node:main',
+    'master_plant': 'hadamard_contact_ros.sim_nodes.plant_node:main_master',
+    'slave_plant': 'hadamard_contact_ros.sim_nodes.plant_node:main_slave',
+    'operator': 'hadamard_contact_ros.sim_nodes.operator_node:main',
+    'environment': 'hadamard_contact_ros.sim_nodes.environment_node:main',
     'bilateral_controller': 'hadamard_contact_ros.nodes.bilateral_controller:main',
     'bilateral_graph': 'hadamard_contact_ros.nodes.compose:main_bilateral',
-    'paddle_foot_plant': 'sim_nodes.paddle_foot_plant:main',
+    'paddle_foot_plant': 'hadamard_contact_ros.sim_nodes.paddle_foot_plant:main',
     'icem_controller': 'hadamard_contact_ros.nodes.icem_controller:main',
     'paddle_foot_graph': 'hadamard_contact_ros.nodes.compose:main_paddle_foot',
     'compose': 'hadamard_contact_ros.nodes.compose:main',

@@ -49,9 +49,9 @@ def nodes():
     import rclpy.node as rn
 
     from hadamard_contact_ros.nodes.bilateral_controller import BilateralControllerNode
-    from sim_nodes.environment_node import EnvironmentNode
-    from sim_nodes.operator_node import OperatorNode
-    from sim_nodes.plant_node import PlantNode
+    from hadamard_contact_ros.sim_nodes.environment_node import EnvironmentNode
+    from hadamard_contact_ros.sim_nodes.operator_node import OperatorNode
+    from hadamard_contact_ros.sim_nodes.plant_node import PlantNode
     orig_init = rn.Node.__init__
 
     def init_in_ctx(self, name, *a, **kw):  # the node classes take only their name; give them our context

@@ -29,13 +29,13 @@ class FakeTime:
 
 
 def _bilateral_nodes():
-    from sim_nodes.operator_node import OperatorNode
-    from sim_nodes.plant_node import PlantNode
+    from hadamard_contact_ros.sim_nodes.operator_node import OperatorNode
+    from hadamard_contact_ros.sim_nodes.plant_node import PlantNode
     return PlantNode('master'), OperatorNode()
 
 
 def _foot_plant():
-    from sim_nodes.paddle_foot_plant import PaddleFootPlantNode
+    from hadamard_contact_ros.sim_nodes.paddle_foot_plant import PaddleFootPlantNode
     return (PaddleFootPlantNode(),)
 
 
@@ -152,7 +152,7 @@ def test_foot_watchdog_applies_zero_effort_after_the_timeout_and_resumes(free_fo
     """The paddle-foot plant declares ZERO_COMMAND as its command's safe value: both feet's actuators get
     zero effort after command_timeout without a command, which the joint states' effort reports (so the
     controller's observers know), once logged; fresh commands are taken again."""
-    from sim_nodes.paddle_foot_plant import ZERO_COMMAND
+    from hadamard_contact_ros.sim_nodes.paddle_foot_plant import ZERO_COMMAND
     plant, clock = free_foot
     assert plant.loop.value.command_timeout == 0.02 and plant.loop.value.timing == 'free_running'
     command = (-150.0, 2.0, -3.0, -20.0, 0.5, 1.5)   # within the actuator limits: applied as sent

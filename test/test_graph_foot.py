@@ -153,7 +153,7 @@ def foot_nodes():
     import rclpy.node as rn
 
     from hadamard_contact_ros.nodes.icem_controller import IcemControllerNode
-    from sim_nodes.paddle_foot_plant import PaddleFootPlantNode
+    from hadamard_contact_ros.sim_nodes.paddle_foot_plant import PaddleFootPlantNode
     orig_init = rn.Node.__init__
 
     def init_in_ctx(self, name, *a, **kw):  # the node classes take only their name; give them our context

@@ -20,10 +20,8 @@ ALLOWED = {
 
 
 def _part(module: str) -> str | None:
-    """The layer name of a module of this repository (``hadamard_contact_ros.X...`` or ``sim_nodes...``)."""
+    """The layer name of a module of this repository (``hadamard_contact_ros.X...``)."""
     parts = module.split('.')
-    if parts[0] == 'sim_nodes':
-        return 'sim_nodes'
     if parts[0] == PKG and len(parts) > 1:
         return parts[1]
     return None
@@ -31,7 +29,7 @@ def _part(module: str) -> str | None:
 
 def _modules() -> dict[str, Path]:
     out = {}
-    for path in sorted((REPO / PKG).rglob('*.py')) + sorted((REPO / 'sim_nodes').rglob('*.py')):
+    for path in sorted((REPO / PKG).rglob('*.py')):
         rel = path.relative_to(REPO).with_suffix('')
         name = '.'.join(rel.parts[:-1] if rel.name == '__init__' else rel.parts)
         out[name] = path

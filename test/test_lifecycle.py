@@ -59,7 +59,7 @@ def _spin_until(client: LifecycleClient, done, what: str, timeout: float = 60.0,
 
 
 def test_an_inactive_node_answers_nothing_until_activated(domain):
-    env = _node('sim_nodes.environment_node', domain)
+    env = _node('hadamard_contact_ros.sim_nodes.environment_node', domain)
     client = LifecycleClient(domain, 'lifecycle_test')
     try:
         answers: list[int] = []
@@ -81,7 +81,7 @@ def test_an_inactive_node_answers_nothing_until_activated(domain):
 
 
 def test_deactivate_drops_the_held_command_the_plant_applies_zero_force(domain):
-    plant = _node('sim_nodes.plant_node', domain, 'timing:=free_running', 'real_time_factor:=0.1',
+    plant = _node('hadamard_contact_ros.sim_nodes.plant_node', domain, 'timing:=free_running', 'real_time_factor:=0.1',
                   'command_timeout:=0.0', 'duration:=1000.0')
     client = LifecycleClient(domain, 'lifecycle_test')
     states: list[tuple[int, float]] = []
@@ -179,11 +179,11 @@ def test_a_misspelt_parameter_is_named_and_help_lists_the_parameters(tmp_path, d
     """A node started by hand with a name it does not declare warns, naming it (the parameter meant keeps
     its default); ``--help`` lists every parameter with its default and range."""
     env = ros_env(domain)
-    help_ = subprocess.run([PY, '-m', 'sim_nodes.operator_node', '--help'], capture_output=True, text=True,
+    help_ = subprocess.run([PY, '-m', 'hadamard_contact_ros.sim_nodes.operator_node', '--help'], capture_output=True, text=True,
                            env=env, timeout=60)
     assert help_.returncode == 0 and 'stiffness (default 300.0): float in' in help_.stdout, help_.stdout
     assert 'autostart (default False' in help_.stdout
-    op = Proc([PY, '-m', 'sim_nodes.operator_node', '--ros-args', '-p', 'autostart:=true', '-p', 'stifness:=5.0'],
+    op = Proc([PY, '-m', 'hadamard_contact_ros.sim_nodes.operator_node', '--ros-args', '-p', 'autostart:=true', '-p', 'stifness:=5.0'],
               env)
     try:
         end = time.monotonic() + 60.0  # a bound for a stuck node, not a timing assertion

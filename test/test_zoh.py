@@ -32,6 +32,6 @@ def test_closed_form_equals_expm(mass, damping, ts):
 def test_the_plant_process_does_not_import_scipy():
     import subprocess
     import sys
-    code = 'import sys, sim_nodes.plant_node; print("scipy" in sys.modules)'
+    code = 'import sys, hadamard_contact_ros.sim_nodes.plant_node; print("scipy" in sys.modules)'
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == 'False'

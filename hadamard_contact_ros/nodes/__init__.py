@@ -1,1 +1,1 @@
-"""The controller nodes (the package's own logic); the simulated world is in ``sim_nodes``."""
+"""The controller nodes (the package's own logic); the simulated world is in ``hadamard_contact_ros.sim_nodes``."""

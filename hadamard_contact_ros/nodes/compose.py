@@ -22,12 +22,12 @@ from rclpy.utilities import remove_ros_args
 from hadamard_contact_ros.ros.runtime import run
 
 NODES: dict[str, tuple[str, str, tuple[str, ...]]] = {
-    'master_plant': ('sim_nodes.plant_node', 'PlantNode', ('master',)),
-    'slave_plant': ('sim_nodes.plant_node', 'PlantNode', ('slave',)),
-    'operator': ('sim_nodes.operator_node', 'OperatorNode', ()),
-    'environment': ('sim_nodes.environment_node', 'EnvironmentNode', ()),
+    'master_plant': ('hadamard_contact_ros.sim_nodes.plant_node', 'PlantNode', ('master',)),
+    'slave_plant': ('hadamard_contact_ros.sim_nodes.plant_node', 'PlantNode', ('slave',)),
+    'operator': ('hadamard_contact_ros.sim_nodes.operator_node', 'OperatorNode', ()),
+    'environment': ('hadamard_contact_ros.sim_nodes.environment_node', 'EnvironmentNode', ()),
     'bilateral_controller': ('hadamard_contact_ros.nodes.bilateral_controller', 'BilateralControllerNode', ()),
-    'paddle_foot_plant': ('sim_nodes.paddle_foot_plant', 'PaddleFootPlantNode', ()),
+    'paddle_foot_plant': ('hadamard_contact_ros.sim_nodes.paddle_foot_plant', 'PaddleFootPlantNode', ()),
     'icem_controller': ('hadamard_contact_ros.nodes.icem_controller', 'IcemControllerNode', ()),
 }
 """Node name -> (module, class, constructor arguments); imported only when asked for."""

@@ -72,7 +72,7 @@ main_slave = main_of(lambda: PlantNode('slave'), params=PARAMS)
 
 
 if __name__ == '__main__':
-    # python -m sim_nodes.plant_node master|slave --ros-args ...
+    # python -m hadamard_contact_ros.sim_nodes.plant_node master|slave --ros-args ...
     import sys
     side = sys.argv.pop(1) if len(sys.argv) > 1 and sys.argv[1] in SIDES else 'master'
     (main_master if side == 'master' else main_slave)()
