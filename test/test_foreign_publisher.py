@@ -51,7 +51,8 @@ def test_a_hand_started_node_takes_the_first_publisher_and_refuses_another(tmp_p
     ``foreign_publisher``, counted one by one and logged with the node's name, also after the first one
     has left."""
     env = ros_env(domain)
-    op = Proc([PY, '-m', 'hadamard_contact_ros.sim_nodes.operator_node', '--ros-args', '-p', 'duration:=100.0', '-p', 'autostart:=true'],
+    op = Proc([PY, '-m', 'hadamard_contact_ros.sim_nodes.operator_node', '--ros-args', '-p', 'duration:=100.0',
+               '-p', 'autostart:=true'],
               env)
 
     def publish(name: str, first: int) -> None:

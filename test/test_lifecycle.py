@@ -179,11 +179,13 @@ def test_a_misspelt_parameter_is_named_and_help_lists_the_parameters(tmp_path, d
     """A node started by hand with a name it does not declare warns, naming it (the parameter meant keeps
     its default); ``--help`` lists every parameter with its default and range."""
     env = ros_env(domain)
-    help_ = subprocess.run([PY, '-m', 'hadamard_contact_ros.sim_nodes.operator_node', '--help'], capture_output=True, text=True,
+    help_ = subprocess.run([PY, '-m', 'hadamard_contact_ros.sim_nodes.operator_node', '--help'], capture_output=True,
+                           text=True,
                            env=env, timeout=60)
     assert help_.returncode == 0 and 'stiffness (default 300.0): float in' in help_.stdout, help_.stdout
     assert 'autostart (default False' in help_.stdout
-    op = Proc([PY, '-m', 'hadamard_contact_ros.sim_nodes.operator_node', '--ros-args', '-p', 'autostart:=true', '-p', 'stifness:=5.0'],
+    op = Proc([PY, '-m', 'hadamard_contact_ros.sim_nodes.operator_node', '--ros-args', '-p', 'autostart:=true',
+               '-p', 'stifness:=5.0'],
               env)
     try:
         end = time.monotonic() + 60.0  # a bound for a stuck node, not a timing assertion
