@@ -4,7 +4,7 @@
 
 The file is the ``metrics.json`` of ``experiments/bilateral.sh --controller modal,position_symmetric``
 (one entry per controller; the offline ``--offline`` run writes the same numbers). The tables in README.md
-and docs/bilateral.md are this script's output; ``test/test_docs.py`` checks that they still are.
+and docs/bilateral.md are this script's output; ``test/unit/test_docs.py`` checks that they still are.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@
 ``experiments/paddle_foot.sh --icem both --terrain <terrain> --out DIR/<terrain>``. With ``DIR2`` (e.g. the
 ``--offline`` runs of the same commands) it also says whether every summary value is the same in both. It prints the
 full table
-(docs/paddle_foot.md), then the compact one (README.md); ``test/test_docs.py`` checks that both are current.
+(docs/paddle_foot.md), then the compact one (README.md); ``test/unit/test_docs.py`` checks that both are current.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
     .venv/bin/python scripts/param_tables.py > docs/parameters.md
 
-``test/test_docs.py`` checks that the file is current.
+``test/unit/test_docs.py`` checks that the file is current.
 """
 
 from hadamard_contact_ros.bilateral.params import ControllerParams, OperatorParams, PlantParams, WallParams

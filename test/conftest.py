@@ -13,6 +13,11 @@ import pytest
 from hadamard_contact_ros.experiment.domain import DomainLease
 
 REPO = Path(__file__).resolve().parents[1]
+TEST = Path(__file__).resolve().parent
+# The tests live in unit/ (no ROS), ros/ (rclpy in the test's own process) and graph/ (node processes over
+# DDS); the helpers they share (nodes_util, graph_helpers, fault_helpers, ...) stay here, importable by name.
+if str(TEST) not in sys.path:
+    sys.path.insert(0, str(TEST))
 
 
 @pytest.fixture

@@ -4,7 +4,7 @@
   bytes rclpy puts on the wire (little-endian CDR with the 4-byte encapsulation header).
 * :func:`type_hash`: the RIHS01 type description hash. rosbags computes it from the definitions; it equals
   the ``topic_type_hash`` rclpy reports in ``get_publishers_info_by_topic`` for the Jazzy interfaces
-  (checked in test/test_bag_library.py against rclpy when it is importable).
+  (checked in test/ros/test_bag_library.py against rclpy when it is importable).
 * :func:`message_definition`: the ``ros2msg`` text (main type, then ``====`` separated ``MSG:`` blocks of
   every dependency) that rosbag2 stores as the mcap schema and in the sqlite3 ``message_definitions`` table.
 

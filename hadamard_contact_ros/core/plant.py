@@ -27,7 +27,7 @@ def zoh_transition(mass: float, damping: float, ts: float) -> tuple[float, float
     With ``c = D/J`` and ``d = 1 - e^{-c Ts}`` (``expm1``): ``Phi = [[1, d/c], [0, 1 - d]]``,
     ``Gamma = [(Ts - d/c)/D, d/(c J)]``; ``Ts - d/c`` by its series for small ``c Ts`` (no cancellation);
     ``D = 0``: ``Phi = [[1, Ts], [0, 1]]``, ``Gamma = [Ts^2/(2J), Ts/J]``. Equal to the matrix exponential
-    to rounding (test/test_plant.py), without scipy (25 MB of resident memory in every plant process).
+    to rounding (test/unit/test_plant.py), without scipy (25 MB of resident memory in every plant process).
     """
     if damping == 0.0:
         return 1.0, ts, 0.0, 1.0, ts * ts / (2.0 * mass), ts / mass

@@ -12,7 +12,7 @@ XCDR2) go through ``rclpy.serialization.deserialize_message`` instead; bytes tha
 Layout (Fast-CDR, offsets aligned relative to the end of the 4-byte encapsulation header): ``int32 sec``,
 ``uint32 nanosec``; a string is ``uint32`` length including the NUL, the bytes and the NUL, aligned 4; a
 sequence is an ``uint32`` count aligned 4, then its doubles aligned 8 (no padding for an empty one).
-Padding bytes are written as zeros, so equal messages give equal bytes (``test/test_cdr.py`` checks the
+Padding bytes are written as zeros, so equal messages give equal bytes (``test/ros/test_cdr.py`` checks the
 bytes against rclpy's own serializer both ways).
 """
 

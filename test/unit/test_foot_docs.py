@@ -13,7 +13,7 @@ from hadamard_contact_ros.foot.params import (
 )
 from hadamard_contact_ros.params.spec import describe
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 DOC = REPO / 'docs' / 'paddle_foot.md'
 
 

@@ -24,7 +24,7 @@ from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.lockstep.coverage import coverage, format_ranges, recorder_loss, step_ranges, warnings
 
 GARBAGE = b'\x07\x07garbage, not CDR at all'
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 TS_NS = 1_000_000
 
 

@@ -3,7 +3,7 @@
 import runpy
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def test_parameter_tables_are_current():

@@ -95,7 +95,7 @@ def test_a_child_dies_with_its_supervisor_and_holds_the_domain_until_then(tmp_pa
     from hadamard_contact_ros.experiment.domain import DomainLease
 
     logs = tmp_path / 'logs'
-    repo = str(__import__('pathlib').Path(__file__).resolve().parents[1])
+    repo = str(__import__('pathlib').Path(__file__).resolve().parents[2])
     host = subprocess.Popen([sys.executable, '-c', HOST, str(logs), LIFELINE_CHILD, repo, how],
                             stdout=subprocess.PIPE, text=True)
     domain = int(host.stdout.readline())

@@ -20,7 +20,7 @@ from hadamard_contact_ros.bilateral.config import load_config, parse_overrides
 from hadamard_contact_ros.bilateral.metrics import bilateral_metrics
 from hadamard_contact_ros.bilateral.simulate import simulate
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 STEP_WALL_NS = 3_300_000
 """Wall time per step of a lockstep graph here (~300 steps/s): the spacing of the receipt times."""
 LOG = 'rcl_interfaces/msg/Log'

@@ -23,7 +23,7 @@ from hadamard_contact_ros.bag.reader import bag_info, read_messages
 from hadamard_contact_ros.bilateral import topics as T
 
 pytestmark = pytest.mark.graph
-DATA = Path(__file__).resolve().parent / 'data' / 'bilateral_0.1s'
+DATA = Path(__file__).resolve().parents[1] / 'data' / 'bilateral_0.1s'
 
 
 def _commands(bag: Path) -> dict[str, dict[int, bytes]]:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 PKG = 'hadamard_contact_ros'
 LAYERS = {'core': 0, 'lockstep': 0, 'params': 0, 'files': 0, 'bilateral': 1, 'foot': 1, 'ros': 2,
           'nodes': 3, 'sim_nodes': 3, 'bag': 3, 'experiment': 4, 'cli': 5}
