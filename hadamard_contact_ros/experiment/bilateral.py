@@ -215,6 +215,7 @@ def _run(a: argparse.Namespace) -> int | None:
         if a.side == 'master':
             print(f'bilateral: master side: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} '
                   f'steps/s; the slave side records the bag; wrote {where}', flush=True)
+            runner.check_valid(summary, a.allow_faults, 'bilateral')
             return 0
         cfg = load_config(a.config, parse_overrides(sets))
 

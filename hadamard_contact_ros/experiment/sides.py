@@ -11,13 +11,12 @@ side) and ``/master/effort_command`` (slave -> master side); nothing else.
 
 Both sides run in the ROS domain the user gives (``--domain-id``, the same on both hosts: a side cannot
 lease one from :class:`~.domain.DomainLease`, whose locks are per host) with the discovery range given
-(``--discovery``; ``ROS_STATIC_PEERS`` passes through). The start: the slave side starts the recorder and
-the environment and waits (``peer_timeout``) until the recorder sees the master side's publishers; then it
-starts ``slave_plant``, and once that waits at its start gate, the controller. Both plants wait at their
-gates for the controller's commands, so its appearance starts both (in lockstep step 0 needs both anyway;
-free-running, they start as far apart as the two hosts' discovery of the controller: docs/two_hosts.md).
-The master side starts ``operator`` and ``master_plant``, which waits up to ``peer_timeout`` for the slave
-side.
+(``--discovery``; ``ROS_STATIC_PEERS`` passes through). The start (:func:`conduct`): every node is a
+managed node and waits unconfigured; the slave side's runner, which records, drives the managed start of
+both hosts through the lifecycle services across the link (configure all, the recorder and the plants'
+connections, activate the responders, then both plants for one ``start_time``), waiting up to
+``peer_timeout`` for the master side's nodes. So free-running, both plants start their first period at
+the same instant (given synchronised clocks) and their steps count alike.
 
 The end: each side ends when its plant has run its steps. A free-running master plant whose command
 watchdog tripped and never saw a command again, or a slave side whose bag holds the master's state only up
@@ -42,6 +41,7 @@ from hadamard_contact_ros.experiment import runner
 from hadamard_contact_ros.experiment.domain import domain_env
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.experiment.graph import NodeSpec
+from hadamard_contact_ros.experiment.lifecycle_client import LifecycleClient, managed_start
 from hadamard_contact_ros.experiment.supervisor import Supervisor
 from hadamard_contact_ros.files import write_atomic
 
@@ -188,11 +188,6 @@ def last_step(bag: Path, topic: str, ts: float) -> int | None:
     return last
 
 
-AUTOSTART = {'autostart': True}
-"""A side's nodes configure and activate themselves: each side starts on its own (its plant waits at the start
-gate for the other side's nodes)."""
-
-
 # -- the run ---------------------------------------------------------------------------------------------
 
 def run_side(side: Side, specs: list[NodeSpec], recorder: NodeSpec, out: Path, timeout: float, steps: int,
@@ -210,14 +205,12 @@ def run_side(side: Side, specs: list[NodeSpec], recorder: NodeSpec, out: Path, t
             rec = NodeSpec(recorder.name, recorder.executable, {
                 **recorder.params, 'wait_for_topics': list(RECORDER_WAITS), 'ready_timeout': side.peer_timeout})
             sup.start(rec.name, rec.argv())
-            sup.start('environment', by_name['environment'].argv(AUTOSTART))
-            _wait_peer(sup, side)
-            sup.start(plant, by_name[plant].argv(AUTOSTART))
-            sup.wait_for_line(plant, 'waiting to start', timeout=60.0)
-            sup.start('bilateral_controller', by_name['bilateral_controller'].argv(AUTOSTART))
-        else:
+            for name in ('environment', plant, 'bilateral_controller'):
+                sup.start(name, by_name[name].argv())
+            conduct(side, sup)
+        else:  # managed nodes: the slave side's runner configures and activates them across the link
             for name in NODES['master']:
-                sup.start(name, by_name[name].argv(AUTOSTART))
+                sup.start(name, by_name[name].argv())
         t_loop = time.monotonic()
         runner.watch(sup, (plant,), timeout)
         t_done = time.monotonic()
@@ -252,6 +245,40 @@ def run_side(side: Side, specs: list[NodeSpec], recorder: NodeSpec, out: Path, t
         print(f'bilateral: warning: {f}', file=sys.stderr, flush=True)
     ran.update(valid=not faults, reasons=faults)
     return ran
+
+
+START_LEAD = 2.0
+"""Seconds between setting the plants' common ``start_time`` and that instant: room for the activations to
+cross the link first."""
+
+
+def conduct(side: Side, sup: Supervisor) -> None:
+    """The managed start of both sides, from the slave side (the one that records): one lifecycle client in
+    the run's domain configures the nodes of both hosts, waits for the recorder and the plants' connections,
+    activates the responders, then both plants for one ``start_time`` (so free-running steps count alike on
+    both hosts; the hosts' clocks must agree, docs/two_hosts.md)."""
+    for key, value in side.env().items():  # this process's own participant discovers like its nodes
+        if key.startswith('ROS_'):
+            os.environ[key] = value
+    responders = ['operator', 'environment', 'bilateral_controller']
+    with LifecycleClient(side.domain_id, check=lambda: _check_alive(sup),
+                         reason=lambda node: runner.configure_failure(sup, node)) as lc:
+        try:
+            managed_start(lc, responders, ['master_plant', 'slave_plant'], side.peer_timeout,
+                          wait=lambda: _wait_peer(sup, side), lead=START_LEAD)
+        except ExperimentError as e:
+            if 'master_plant' in str(e) or 'operator' in str(e):
+                raise ExperimentError(
+                    f'the master side did not take part in the start within {side.peer_timeout:g} s ({e}); start '
+                    f'`bilateral.sh --side master --domain-id {side.domain_id}` on the other host, and see '
+                    f'docs/two_hosts.md for the network') from None
+            raise
+
+
+def _check_alive(sup: Supervisor) -> None:
+    for p in sup.exited():
+        raise ExperimentError(f'node {p.name} exited (code {p.poll()}) during the start; log {p.log}:\n'
+                              f'{p.log_tail()}')
 
 
 def _wait_peer(sup: Supervisor, side: Side) -> None:

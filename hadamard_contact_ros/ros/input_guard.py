@@ -73,11 +73,14 @@ class PublisherGuard:
                         f'{pin.expected}); its messages cannot be told from the graph\'s, so none are taken')
         return None
 
-    def refusal(self, topic: str) -> tuple[str, str]:
-        """(counter, log text) for a message refused on ``topic``."""
+    def refusal(self, topic: str) -> tuple[str, str, str | None]:
+        """(counter, log text, news) for a message refused on ``topic``; ``news`` names the foreign
+        publishers, so that the log names a node as soon as the graph knows its name (the first refusal may
+        come before the node's name has arrived)."""
         pin = self.pins[topic]
         if self.verdict[topic] is Pin.FOREIGN:
-            return 'foreign_publisher', (f'{topic}: refused while {pin.foreign_names()} also publishes on it '
-                                         f'(taking {pin.pinned.node if pin.pinned else pin.expected} only)')
+            names = pin.foreign_names()
+            return 'foreign_publisher', (f'{topic}: refused while {names} also publishes on it '
+                                         f'(taking {pin.pinned.node if pin.pinned else pin.expected} only)'), names
         want = pin.expected or 'a single publisher'
-        return 'unidentified_publisher', f'{topic}: refused, its publisher is not yet identified as {want}'
+        return 'unidentified_publisher', f'{topic}: refused, its publisher is not yet identified as {want}', None

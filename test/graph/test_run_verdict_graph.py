@@ -63,8 +63,9 @@ def test_garbage_on_loop_topics_is_counted_and_the_run_completes(tmp_path):
     the recorder records them, the runner skips and counts them (a warning line naming topics and counts,
     and metrics.json) and the run's metrics are whole."""
     out = tmp_path / 'run'
-    p = start_experiment(RUNNER, '--duration', '2.0', '--real-time-factor', '1.0', '--out', str(out),
-                         '--set', '**.expected_publishers=[]')
+    clear = [a for node in ('master_plant', 'slave_plant', 'operator', 'environment', 'bilateral_controller')
+             for a in ('--set', f'{node}.expected_publishers=[]')]
+    p = start_experiment(RUNNER, '--duration', '2.0', '--real-time-factor', '1.0', '--out', str(out), *clear)
     client = None
     sent = {T.MASTER_COMMAND: 6, T.SLAVE_STATE: 4}
     try:

@@ -209,9 +209,10 @@ def test_lockstep_across_two_hosts_equals_simulate(hosts, domain, tmp_path):
 
 @pytest.mark.graph
 def test_free_running_across_two_hosts_reports_its_faults(hosts, domain, tmp_path):
-    """Free-running over the link: both sides end, the bag holds every step of both plants, and every
-    watchdog trip of a plant is in its side's run.json (``valid: false``) and on stderr, never silent."""
-    done = run_both(hosts, domain, tmp_path, '--timing', 'free_running')
+    """Free-running over the link (``--allow-faults``: a run with faults still ends with 0): both sides end,
+    the bag holds every step of both plants, and every watchdog trip of a plant is in its side's run.json
+    (``valid: false``) and on stderr, never silent."""
+    done = run_both(hosts, domain, tmp_path, '--timing', 'free_running', '--allow-faults')
     for side, (rc, text) in done.items():
         assert rc == 0, f'{side} side:\n{text}'
     steps = load_config(tmp_path / 'slave' / 'params.yaml').steps
