@@ -71,10 +71,11 @@ UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 
 @dataclass(frozen=True)
 class Endpoint:
-    """A publisher on a topic as the graph shows it: fully qualified node name and endpoint GID."""
+    """A publisher on a topic as the graph shows it: fully qualified node name and endpoint GID. Two are the
+    same publisher when their GIDs are (the graph may show an endpoint before its node's name)."""
 
-    node: str
-    gid: bytes
+    node: str = field(compare=False)
+    gid: bytes = b''
 
 
 def qualified(name: str, namespace: str = '/') -> str:

@@ -43,9 +43,13 @@ class PublisherGuard:
         self._timer = node.create_timer(1.0, self.refresh_all, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def admit(self, topic: str) -> Pin:
-        """Whether a message that just arrived on ``topic`` is taken (see the module doc)."""
+        """Whether a message that just arrived on ``topic`` is taken (see the module doc). A topic with no
+        named publisher (a node started by hand) looks at the graph's publishers on every message (about
+        70 us): its pinned publisher may have left and another come between two messages, which the count
+        alone would not show."""
         n = self._node.count_publishers(topic)
-        if n != self._count[topic] or self.verdict[topic] is not Pin.ACCEPTED:
+        if (n != self._count[topic] or self.verdict[topic] is not Pin.ACCEPTED
+                or self.pins[topic].expected is None):
             self.refresh(topic)
         return self.verdict[topic]
 
