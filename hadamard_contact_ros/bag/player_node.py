@@ -340,7 +340,9 @@ class BagPlayer(Node):
                 due = c.due(m.timestamp_ns)
                 now = c.wall()
                 if period and next_tick <= now:
-                    self._publish_clock(c.bag_now())
+                    # Never ahead of the message not yet played: a late player (a busy machine) would
+                    # otherwise tell /clock a time past a message it has still to publish.
+                    self._publish_clock(min(c.bag_now(), m.timestamp_ns))
                     next_tick = max(next_tick + period, now - period)
                     continue
                 if due is not None and due <= now:
