@@ -53,6 +53,9 @@ class ManagedNode(LifecycleNode):
                         'for the lifecycle transitions (~/change_state)',
             additional_constraints='accepts true or false')).value)
         self.active = False
+        self.warn_unknown_parameters = True
+        """Warn at configure about parameters given that this node does not declare (off where several nodes
+        share a process: a plain ``-p`` there is given to every one of them)."""
         self.configure_error = ''
         """The one-line reason of the last failed configure ('' if none)."""
         self.rejects = ThrottledLog(self.get_logger())
@@ -138,7 +141,7 @@ class ManagedNode(LifecycleNode):
                 self.get_logger().error(f'configure failed: {failure}')
             self._release_all()
             return TransitionCallbackReturn.FAILURE
-        unknown = self.unknown_overrides()
+        unknown = self.unknown_overrides() if self.warn_unknown_parameters else []
         if unknown:
             self.get_logger().warning(f'unknown parameter(s) ignored: {", ".join(unknown)} (given by -p or a '
                                       f'--params-file section of this node; --help lists the parameters)')

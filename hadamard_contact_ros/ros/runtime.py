@@ -251,6 +251,9 @@ def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, pro
     try:
         for f in factories:
             nodes.append(f(opts) if extra is not None else f())
+        for n in nodes:
+            if managed.is_managed(n):
+                n.warn_unknown_parameters = len(nodes) == 1
         managed.autostart([n for n in nodes if managed.is_managed(n) and n.autostart])
     except (ParameterError, StartupError, managed.StartFailed) as e:
         if isinstance(e, ParameterError):
