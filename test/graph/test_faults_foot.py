@@ -158,8 +158,6 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
                          '--out', str(out), '--set', 'paddle_foot_plant.stall_timeout=600.0')
     with joined_run(p, out, after_step=300, plants=FOOT_PLANTS,
                     services=('icem_controller', 'paddle_foot_plant')) as (client, pids):
-        ground = client.set_parameters('paddle_foot_plant', {'terrain.height_error': 0.0})[0]
-        assert not ground.successful and 'cannot change at run time' in ground.reason, ground.reason
         signal_pid(pids['paddle_foot_plant'], signal.SIGSTOP)
         try:
             kp, step_length, period = client.set_parameters('icem_controller', {
@@ -172,6 +170,8 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
             assert all(r.successful for r in good), [r.reason for r in good]
         finally:
             signal_pid(pids['paddle_foot_plant'], signal.SIGCONT)
+        ground = client.set_parameters('paddle_foot_plant', {'terrain.height_error': 0.0})[0]
+        assert not ground.successful and 'cannot change at run time' in ground.reason, ground.reason
         stdout, stderr = p.communicate(timeout=180)
     assert p.returncode == 0, stdout + stderr
     found = re.findall(r'step (\d+): now ICEM \(kp 3000, kv 110, dob_gain 600\)',

@@ -96,22 +96,30 @@ def test_runtime_parameters_through_the_set_parameters_service(tmp_path):
     """While the graph runs: bad values are refused with the reason, good ones (gains, force limit, the
     controller variant) are taken at the next step; the bag equals simulate with the change at that step."""
     out = tmp_path / 'params'
-    p = start_experiment(RUNNER, '--duration', '3.0', '--real-time-factor', '1.0', '--out', str(out))
-    with joined_run(p, out, after_step=100, services=('bilateral_controller', 'master_plant')) as (client, _):
+    # The loop is held (the master plant stopped) while the controller's changes are made, so they land at
+    # the step after the hold whatever the service calls cost on a busy machine; the plants' stall limit is
+    # raised so that the hold is not taken for a hung graph.
+    p = start_experiment(RUNNER, '--duration', '3.0', '--real-time-factor', '1.0', '--out', str(out),
+                         '--set', 'master_plant.stall_timeout=600.0', '--set', 'slave_plant.stall_timeout=600.0')
+    with joined_run(p, out, after_step=100, services=('bilateral_controller', 'master_plant')) as (client, pids):
         t_set = time.monotonic()
+        signal_pid(pids['master_plant'], signal.SIGSTOP)
+        try:
+            # One request, one result per parameter (rcl_interfaces/srv/SetParameters is not atomic).
+            kp, variant, delay, kv = client.set_parameters('bilateral_controller', {
+                'kp': -5.0, 'controller': 'bogus', 'channel_delay_steps': 3, 'kv': 60})  # kv: an int for a float
+            assert not kp.successful and 'kp' in kp.reason and 'range' in kp.reason, kp.reason
+            assert not variant.successful and 'modal' in variant.reason, variant.reason
+            assert not delay.successful and 'read-only' in delay.reason, delay.reason
+            assert not kv.successful and kv.reason, kv.reason
+            good = client.set_parameters('bilateral_controller', {'kp': 400.0, 'force_limit': 5.0,
+                                                                  'controller': 'position_symmetric_dob'})
+            assert all(r.successful for r in good), [r.reason for r in good]
+        finally:
+            signal_pid(pids['master_plant'], signal.SIGCONT)
+        t_set = time.monotonic() - t_set
         bad = client.set_parameters('master_plant', {'position_min': 5.0})[0]  # above position_max
         assert not bad.successful and 'position_max' in bad.reason, bad.reason
-        # One request, one result per parameter (rcl_interfaces/srv/SetParameters is not atomic).
-        kp, variant, delay, kv = client.set_parameters('bilateral_controller', {
-            'kp': -5.0, 'controller': 'bogus', 'channel_delay_steps': 3, 'kv': 60})  # kv: an int for a float
-        assert not kp.successful and 'kp' in kp.reason and 'range' in kp.reason, kp.reason
-        assert not variant.successful and 'modal' in variant.reason, variant.reason
-        assert not delay.successful and 'read-only' in delay.reason, delay.reason
-        assert not kv.successful and kv.reason, kv.reason
-        good = client.set_parameters('bilateral_controller', {'kp': 400.0, 'force_limit': 5.0,
-                                                              'controller': 'position_symmetric_dob'})
-        assert all(r.successful for r in good), [r.reason for r in good]
-        t_set = time.monotonic() - t_set
         stdout, stderr = p.communicate(timeout=120)
     assert p.returncode == 0, stdout + stderr
     log = read_text(out / 'logs' / 'bilateral_controller.log')
