@@ -137,7 +137,8 @@ def main(argv=None) -> int:
     t0 = time.monotonic()
     for r in range(a.rounds):
         print(f'round {r + 1}/{a.rounds}', flush=True)
-        order = modes[r % len(modes):] + modes[:r % len(modes)]  # a different mode first in each round
+        shift = r % len(modes) if modes else 0
+        order = modes[shift:] + modes[:shift]  # a different mode first in each round
         for mode in order:
             layout, _, prio = mode.partition('@rt')
             f = free_figures(graph_run(layout, 'free_running', a.duration, a.set, a.nice, int(prio or 0)))
