@@ -6,8 +6,8 @@ call two-argument callbacks. What DDS does give is discovery: a sample reaches a
 matched to it, and every matched writer is in the graph (``get_publishers_info_by_topic``: its node's name
 and its endpoint GID). So the guard pins one publisher per input topic (:class:`PublisherPin`: the node
 the run names in ``expected_publishers``, else the first one seen) and a message is taken only while the
-pinned publisher is the only one on its topic. The publisher count is read on every message (about 9 us)
-and the list of publishers whenever the count changes, and once a second.
+pinned publisher is the only one on its topic. The publisher count is read on every message (the topic's
+full name expanded once) and the list of publishers whenever the count changes, and once a second.
 """
 
 from __future__ import annotations
@@ -15,7 +15,9 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 
 from rclpy.clock import Clock, ClockType
+from rclpy.expand_topic_name import expand_topic_name
 from rclpy.node import Node
+from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from hadamard_contact_ros.lockstep.admission import Endpoint, Pin, PublisherPin, expected_of, qualified
 from hadamard_contact_ros.params.errors import ParameterError
@@ -38,6 +40,7 @@ class PublisherGuard:
         self._on_failure = on_failure
         self.failed = False
         self.pins = {t: PublisherPin(t, names.get(t)) for t in topics}
+        self._full = {t: self._full_name(t) for t in self.pins}
         self._count = {t: -1 for t in self.pins}
         self.verdict = {t: Pin.WAITING for t in self.pins}
         self._timer = node.create_timer(1.0, self.refresh_all, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -47,11 +50,18 @@ class PublisherGuard:
         named publisher (a node started by hand) looks at the graph's publishers on every message (about
         70 us): its pinned publisher may have left and another come between two messages, which the count
         alone would not show."""
-        n = self._node.count_publishers(topic)
+        handle = self._node.handle  # (Node.count_publishers expands and validates the name at every call)
+        with handle:
+            n = handle.get_count_publishers(self._full[topic])
         if (n != self._count[topic] or self.verdict[topic] is not Pin.ACCEPTED
                 or self.pins[topic].expected is None):
             self.refresh(topic)
         return self.verdict[topic]
+
+    def _full_name(self, topic: str) -> str:
+        full: str = expand_topic_name(topic, self._node.get_name(), self._node.get_namespace())
+        validate_full_topic_name(full)
+        return full
 
     def refresh(self, topic: str) -> Pin:
         infos = self._node.get_publishers_info_by_topic(topic)
