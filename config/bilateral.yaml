@@ -42,8 +42,8 @@ bilateral_controller:
     force_sensing: rfob              # rfob | sensor
     force_limit: 100.0               # [N]
     # modal_cdob only (docs/cdob.md)
-    cdob_cutoff: 0.15                # g of the CDOB's Q(s) [rad/s]
-    cdob_kp: 1500.0                  # difference-mode gains [1/s^2], [1/s]
+    cdob_cutoff: 100.0               # g of the CDOB's Q(s) [rad/s]
+    cdob_kp: 3000.0                  # difference-mode gains [1/s^2], [1/s]
     cdob_kv: 0.0
     cdob_damping: 200.0              # damping of each device on its own velocity [N s/m]
     # Master-slave link (the controller is on the slave side; see hadamard_contact_ros/bilateral/channel.py).

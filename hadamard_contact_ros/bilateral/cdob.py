@@ -26,10 +26,13 @@ the received state itself, so nothing drifts.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
-from hadamard_contact_ros.core.elementwise import Elementwise, clip
+import numpy as np
+
+from hadamard_contact_ros.core.elementwise import Elementwise, clip, where
 from hadamard_contact_ros.core.hadamard import to_modes2
 from hadamard_contact_ros.core.observer import observer_update
 
@@ -44,10 +47,33 @@ def lowpass(z_prev: Elementwise, u: Elementwise, cutoff: Elementwise, ts: float)
     return (z_prev + gts * u) / (1.0 + gts)
 
 
-def integrate(p_prev: Elementwise, v_prev: Elementwise, a: Elementwise, ts: float
+def damped_terms(beta: Elementwise, h: Elementwise) -> tuple[Elementwise, Elementwise, Elementwise]:
+    """The response of the master's nominal model ``1/(s (s + beta))`` over a time ``h`` (``beta = B_c/Mv``):
+    ``(e^{-beta h}, phi1, phi2)`` with ``phi1 = (1 - e^{-beta h})/beta`` (velocity gained per unit of a
+    held acceleration input, the distance a unit velocity still covers) and ``phi2 = (h - phi1)/beta``
+    (distance per unit of a held input). ``beta = 0`` gives ``(1, h, h^2/2)``, the double integrator; below
+    ``beta h = 1e-2`` a series keeps the cancellation out (error under 1e-11 relative).
+    """
+    x = beta * h
+    small = x < 1e-2
+    if isinstance(x, np.ndarray):
+        safe = np.where(small, 1.0, beta)
+        e = np.exp(-x)
+    else:
+        safe = 1.0 if small else beta
+        e = math.exp(-x)
+    phi1 = where(small, h * (1.0 - x / 2.0 + x * x / 6.0 - x * x * x / 24.0), (1.0 - e) / safe)
+    phi2 = where(small, h * h * (0.5 - x / 6.0 + x * x / 24.0 - x * x * x / 120.0), (h - phi1) / safe)
+    return e, phi1, phi2
+
+
+def integrate(p_prev: Elementwise, v_prev: Elementwise, a: Elementwise, ts: float, beta: Elementwise = 0.0
               ) -> tuple[Elementwise, Elementwise]:
-    """The nominal model ``1/s^2`` under a zero-order hold: ``P += Ts V + Ts^2 a/2``, ``V += Ts a``."""
-    return p_prev + ts * v_prev + 0.5 * ts * ts * a, v_prev + ts * a
+    """The master's nominal model ``1/(s (s + beta))`` under a zero-order hold, one step of ``ts``:
+    ``V' = e V + phi1 a``, ``P' = P + phi1 V + phi2 a`` (:func:`damped_terms`; ``beta = 0``: ``P += Ts V +
+    Ts^2 a/2``, ``V += Ts a``)."""
+    e, phi1, phi2 = damped_terms(beta, ts)
+    return p_prev + phi1 * v_prev + phi2 * a, e * v_prev + phi1 * a
 
 
 @dataclass
@@ -144,21 +170,25 @@ def master_report(x_m: Elementwise, v_m: Elementwise, hand: Elementwise, shares:
     return x_m, v_m, hand, shares[2], shares[3], shares[4], shares[0] + shares[1]
 
 
-def network_disturbance(s: SlaveSide, report: tuple[Elementwise, ...], t_k: Elementwise
+def network_disturbance(s: SlaveSide, report: tuple[Elementwise, ...], t_k: Elementwise, beta: Elementwise = 0.0
                         ) -> tuple[Elementwise, Elementwise]:
     """The network disturbance ``(w_v, w_p)`` at ``t_k`` from the report held.
 
     It is the motion the master still makes under the shares sent after the echoed step ``j`` (its state
     shows shares up to ``j``; ``H = t_k - t_{j+1}``), its velocity held and its acceleration changed by
-    what the newer shares differ from ``r_j``::
+    what the newer shares differ from ``r_j``, through the master's nominal model ``1/(s (s + beta))``
+    (``beta = B_c/Mv``, its own damping; :func:`damped_terms` over ``H``: ``e``, ``phi1``, ``phi2``)::
 
-        w_v = V_sent(k) - V_sent(j+1) - r_j H
-        w_p = P_sent(k) - P_sent(j+1) - V_sent(j+1) H - r_j H^2/2 + v_m H
+        w_v = V_sent(k) - e V_sent(j+1) - r_j phi1
+        w_p = P_sent(k) - P_sent(j+1) - V_sent(j+1) phi1 - r_j phi2 + v_m H
+
+    (``beta = 0``: ``e = 1``, ``phi1 = H``, ``phi2 = H^2/2``, the double integrator).
     """
     _, v_mr, _, echo_v, echo_p, echo_t, r_j = report
     h = t_k - echo_t
-    w_v = s.sent_v - echo_v - r_j * h
-    w_p = s.sent_p - echo_p - echo_v * h - 0.5 * r_j * h * h + v_mr * h
+    e, phi1, phi2 = damped_terms(beta, h)
+    w_v = s.sent_v - e * echo_v - r_j * phi1
+    w_p = s.sent_p - echo_p - echo_v * phi1 - r_j * phi2 + v_mr * h
     return w_v, w_p
 
 
@@ -196,7 +226,8 @@ def slave_step(p: Any, s: SlaveSide, k: int, report: tuple[Elementwise, ...], x_
     z_ext, ext = observer_update(s.z_ext, applied_s, v_s, p.reaction_observer_cutoff, jn, ts, dn)
     env = sensed_env if p.force_sensing == 'sensor' and sensed_env is not None else -ext
     t_k = k * ts
-    w_v, w_p = network_disturbance(s, report, t_k)
+    beta = p.cdob_damping / p.virtual_mass
+    w_v, w_p = network_disturbance(s, report, t_k, beta)
     w_v_hat = lowpass(s.w_v_hat, w_v, p.cdob_cutoff, ts)
     w_p_hat = lowpass(s.w_p_hat, w_p, p.cdob_cutoff, ts)
     x_m_hat, v_m_hat = x_mr + w_p_hat, v_mr + w_v_hat
@@ -206,7 +237,7 @@ def slave_step(p: Any, s: SlaveSide, k: int, report: tuple[Elementwise, ...], x_
     a_env = cross_share(p, env)
     a_hand = cross_share(p, report[2])
     ref = jn * (a_hand + a_env - local_damping(p, v_s) - a_vd) + dis
-    sent_p, sent_v = integrate(s.sent_p, s.sent_v, a_env + a_vd, ts)
+    sent_p, sent_v = integrate(s.sent_p, s.sent_v, a_env + a_vd, ts, beta)
     shares = (a_env, a_vd, sent_v, sent_p, (k + 1) * ts + 0.0 * x_s)
     new = SlaveSide(z_dis, z_ext, sent_v, sent_p, w_v_hat, w_p_hat)
     return new, SlaveStep(clip(ref, -lim, lim), ref, shares, x_m_hat, v_m_hat, dis, env, a_hand + a_env, a_vd)

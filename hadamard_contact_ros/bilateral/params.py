@@ -87,9 +87,9 @@ class ControllerParams:
                                choices=FORCE_SENSING)
     force_limit: float = param(100.0, 'actuator saturation per device |F| <= force_limit; the observers are '
                                'fed the saturated force (anti-windup)', unit='N', low=0.0, high=1e6)
-    cdob_cutoff: float = param(0.15, 'modal_cdob: cutoff g of the communication disturbance observer\'s '
+    cdob_cutoff: float = param(100.0, 'modal_cdob: cutoff g of the communication disturbance observer\'s '
                                'Q(s) = g/(s+g)', unit='rad/s', low=0.01, high=1e5)
-    cdob_kp: float = param(1500.0, 'modal_cdob: difference-mode position gain', unit='1/s^2', low=0.0, high=1e8)
+    cdob_kp: float = param(3000.0, 'modal_cdob: difference-mode position gain', unit='1/s^2', low=0.0, high=1e8)
     cdob_kv: float = param(0.0, 'modal_cdob: difference-mode velocity gain', unit='1/s', low=0.0, high=1e5)
     cdob_damping: float = param(200.0, 'modal_cdob: damping of each device on its own velocity, in the '
                                 'sum-mode law in place of Bv (the link carries forces only)', unit='N s/m',
