@@ -56,6 +56,8 @@ def damped_terms(beta: Elementwise, h: Elementwise) -> tuple[Elementwise, Elemen
     """
     x = beta * h
     small = x < 1e-2
+    safe: Elementwise
+    e: Elementwise
     if isinstance(x, np.ndarray):
         safe = np.where(small, 1.0, beta)
         e = np.exp(-x)

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from hadamard_contact_ros.bilateral.cdob import SlaveSide, integrate, lowpass, network_disturbance
+from hadamard_contact_ros.bilateral import delay_map
+from hadamard_contact_ros.bilateral.cdob import SlaveSide, damped_terms, integrate, lowpass, network_disturbance
 from hadamard_contact_ros.bilateral.config import load_config, with_values
 from hadamard_contact_ros.bilateral.metrics import bilateral_metrics
 from hadamard_contact_ros.bilateral.simulate import simulate
@@ -71,6 +72,41 @@ def test_network_disturbance_of_shares_in_flight():
     assert (w_v, w_p) == (0.0, 0.0)
 
 
+@pytest.mark.parametrize('like', [0.0, np.zeros(3)])
+def test_damped_model_of_shares_in_flight(like):
+    """Through the master's damped model ``1/(s (s + beta))`` a constant share ``r`` sent for ``n`` steps (none
+    shown yet) is still to give ``r (1 - e^{-beta t})/beta`` in velocity and ``r (t - (1 - e^{-beta t})/beta)
+    /beta`` in position (the zero-order hold is exact for a constant input); ``beta -> 0`` is the double
+    integrator."""
+    r, n, beta = 2.0, 37, 400.0
+    s = SlaveSide(sent_v=0.0 * like, sent_p=0.0 * like)
+    for _ in range(n):
+        s.sent_p, s.sent_v = integrate(s.sent_p, s.sent_v, r + 0.0 * like, TS, beta)
+    t = n * TS
+    zero = 0.0 * like
+    w_v, w_p = network_disturbance(s, (zero, zero, zero, zero, zero, zero, zero), t + zero, beta)
+    phi1 = (1.0 - math.exp(-beta * t)) / beta
+    assert np.all(np.abs(np.asarray(w_v) - r * phi1) < 1e-12)
+    assert np.all(np.abs(np.asarray(w_p) - r * (t - phi1) / beta) < 1e-12)
+    # Everything shown: nothing left, whatever the held share.
+    w_v, w_p = network_disturbance(s, (zero, zero, zero, s.sent_v, s.sent_p, t + zero, r + zero), t + zero, beta)
+    assert np.all(np.abs(np.asarray(w_v)) < 1e-15) and np.all(np.abs(np.asarray(w_p)) < 1e-15)
+
+
+def test_damped_terms_join_the_double_integrator():
+    """The series below ``beta h = 1e-2`` and the exact form agree at the switch, and ``beta = 0`` gives
+    ``(1, h, h^2/2)``."""
+    h = 0.2
+    assert damped_terms(0.0, h) == (1.0, h, 0.5 * h * h)
+    lo, hi = damped_terms(0.999999e-2 / h, h), damped_terms(1.000001e-2 / h, h)
+    for a, b in zip(lo, hi, strict=True):
+        assert a == pytest.approx(b, rel=1e-6)
+    arr = damped_terms(np.array([0.0, 0.01, 400.0]), np.full(3, h))
+    for i, beta in enumerate((0.0, 0.01, 400.0)):
+        for a, b in zip((x[i] for x in arr), damped_terms(beta, h), strict=True):
+            assert a == pytest.approx(b, rel=1e-12)
+
+
 def _cfg(delay, **kw):
     return with_values(load_config(), 'bilateral_controller', controller='modal_cdob', channel_delay_steps=delay,
                        **kw)
@@ -117,10 +153,18 @@ def test_free_motion_error_below_the_modal_controllers():
     assert m['position_error_free_max_m'] < 0.5 * modal['position_error_free_max_m']
 
 
-def test_the_stated_limit():
-    """Bounded to 200 ms one way; at 300 ms the final hold no longer settles (docs/cdob.md)."""
-    assert _settled(simulate(_cfg(200))) < 5e-3
-    assert _settled(simulate(_cfg(300))) > 0.01
+def test_on_the_maps_experiment_stable_to_200_ms_and_the_stated_limit():
+    """The map's experiment and criterion (``delay_map``, 7.6 s for a 300 ms map) at the default wall: the
+    100 ms and 200 ms cells are judged stable (the contact hold decays: a CDOB at 0.15 rad/s on the
+    double-integrator model crept there with a 6.7 s time constant and failed the 100 ms cell), with the
+    contact position error below 5 mm at 100 ms; at 300 ms the free hold keeps its oscillation (docs/cdob.md)."""
+    spec = delay_map.MapSpec(('modal_cdob',), (0, 100, 200, 300), (4000.0,))
+    rows = {r['delay_steps']: r for r in delay_map.run_map(load_config(), spec, check=False).rows}
+    assert rows[100]['stable'] and rows[200]['stable'], (rows[100]['reasons'], rows[200]['reasons'])
+    assert rows[100]['contact_hold_decay_ratio'] < 0.5
+    assert rows[100]['position_error_contact_max_m'] < 0.005
+    assert rows[100]['hold_force_ratio'] == pytest.approx(1.0, abs=0.02)
+    assert not rows[300]['stable'] and any('free hold' in r for r in rows[300]['reasons'])
 
 
 def test_saturation_with_delay_stays_stable():
