@@ -62,13 +62,17 @@ class ControllerOutput:
 
 def step(p: ControllerParams, s: ControllerState, x_m: Elementwise, v_m: Elementwise, x_s: Elementwise,
          v_s: Elementwise, sensed_master: Elementwise = None, sensed_slave: Elementwise = None,
-         applied_master: Elementwise = None, applied_slave: Elementwise = None
+         applied_master: Elementwise = None, applied_slave: Elementwise = None,
+         observers: tuple[Elementwise, Elementwise, Elementwise, Elementwise] | None = None
          ) -> tuple[ControllerState, ControllerOutput]:
     """One control step. ``sensed_*`` are the external forces from the force topics (``f``-convention),
     used when ``p.force_sensing == 'sensor'``. ``applied_*``, when given, are the forces the plants report
     they applied over the previous period (their JointState effort): the observers then use those instead
     of the controller's own record, which keeps them consistent when a command was delayed, lost or cut
-    by a plant's watchdog or force limit."""
+    by a plant's watchdog or force limit. ``observers``, when given, are the four observer states of this
+    step ``(z_dis_sum, z_dis_diff, z_ext_sum, z_ext_diff)`` already updated elsewhere (``modal_tdpa`` runs
+    the master's share of each beside the master, :func:`.tdpa.observer_shares`); the estimates are then
+    ``z - g J_n v`` of the modal velocities given."""
     ts = p.ts
     x_vs, x_vd = to_modes2(x_m, x_s)
     v_vs, v_vd = to_modes2(v_m, v_s)
@@ -77,12 +81,17 @@ def step(p: ControllerParams, s: ControllerState, x_m: Elementwise, v_m: Element
         prev_sum, prev_diff = forces_to_modes2(applied_master, applied_slave)
     else:
         prev_sum, prev_diff = s.applied_sum, s.applied_diff
-    z_ds, dis_s = observer_update(s.z_dis_sum, prev_sum, v_vs, p.observer_cutoff, jn, ts)
-    z_dd, dis_d = observer_update(s.z_dis_diff, prev_diff, v_vd, p.observer_cutoff, jn, ts)
-    z_es, ext_s = observer_update(s.z_ext_sum, prev_sum, v_vs, p.reaction_observer_cutoff, jn, ts,
-                                  p.modal_nominal_damping)
-    z_ed, ext_d = observer_update(s.z_ext_diff, prev_diff, v_vd, p.reaction_observer_cutoff, jn, ts,
-                                  p.modal_nominal_damping)
+    if observers is None:
+        z_ds, dis_s = observer_update(s.z_dis_sum, prev_sum, v_vs, p.observer_cutoff, jn, ts)
+        z_dd, dis_d = observer_update(s.z_dis_diff, prev_diff, v_vd, p.observer_cutoff, jn, ts)
+        z_es, ext_s = observer_update(s.z_ext_sum, prev_sum, v_vs, p.reaction_observer_cutoff, jn, ts,
+                                      p.modal_nominal_damping)
+        z_ed, ext_d = observer_update(s.z_ext_diff, prev_diff, v_vd, p.reaction_observer_cutoff, jn, ts,
+                                      p.modal_nominal_damping)
+    else:
+        z_ds, z_dd, z_es, z_ed = observers
+        gd, gr = p.observer_cutoff * jn, p.reaction_observer_cutoff * jn
+        dis_s, dis_d, ext_s, ext_d = z_ds - gd * v_vs, z_dd - gd * v_vd, z_es - gr * v_vs, z_ed - gr * v_vd
     if p.force_sensing == 'sensor' and sensed_master is not None and sensed_slave is not None:
         sensed_sum, _ = forces_to_modes2(sensed_master, sensed_slave)
         reaction_sum = -sensed_sum

@@ -45,6 +45,7 @@ from hadamard_contact_ros.bilateral import controller as ctl
 from hadamard_contact_ros.bilateral.channel import Link
 from hadamard_contact_ros.core.elementwise import Elementwise, clip, positive_part, where
 from hadamard_contact_ros.core.hadamard import forces_to_modes2
+from hadamard_contact_ros.core.observer import observer_update
 
 
 def _sqrt(x: Elementwise) -> Elementwise:
@@ -80,11 +81,24 @@ class PortState:
 
 
 @dataclass
+class ObserverShares:
+    """One device's share of the modal observers' states (:func:`observer_shares`) [N]."""
+
+    dis: Elementwise = 0.0
+    """Share of the DOBs' ``z`` (sum and difference mode)."""
+    ext: Elementwise = 0.0
+    """Share of the RFOBs' ``z``."""
+
+
+@dataclass
 class TdpaState:
-    """Both ports (the master port runs beside the master, the slave port beside the controller)."""
+    """Both ports (the master port runs beside the master, the slave port beside the controller) and both
+    devices' shares of the modal observers (the master's share runs beside the master)."""
 
     master: PortState = field(default_factory=PortState)
     slave: PortState = field(default_factory=PortState)
+    master_obs: ObserverShares = field(default_factory=ObserverShares)
+    slave_obs: ObserverShares = field(default_factory=ObserverShares)
     last_k: int = -2
     """Step of the last TDPA step; a gap (the variant was switched off) re-anchors the observers."""
 
@@ -161,6 +175,40 @@ def port_step(s: PortState, force: Elementwise, v: Elementwise, x: Elementwise, 
                                    force_prev=f_out))
 
 
+def observer_shares(p: Any, s: ObserverShares, applied: Elementwise, v: Elementwise) -> ObserverShares:
+    """One device's share of the modal observers after this step.
+
+    The modal observers are linear in the devices' forces and velocities: with ``F_vs = F_m + F_s``,
+    ``v_vs = (v_m + v_s) / 2`` (and the difference mode with ``-``), ``z_vs = Q[F_vs + (g J_n - D_n) v_vs]``
+    is ``z^m + z^s`` and ``z_vd = z^m - z^s`` with each device's share ``z^i = Q[F_i + (g J_n - D_n) v_i /
+    2]`` (``D_n = 0`` for the DOB). The master's share runs beside the master on its own state of every
+    step and crosses the link in the uplink packet; a constant delay then gives the slave side exactly the
+    observer of the delayed state it had before (the filter is time-invariant), and with jitter or loss it
+    gets a consistent share of one step instead of a filter driven by the held and skipped samples of
+    ``F_m`` and ``v_m``, whose jumps it turned into force errors of about 2 N RMS in the contact hold
+    (docs/tdpa.md, "Jitter and loss")."""
+    jn, ts = p.modal_nominal_mass, p.ts
+    dis, _ = observer_update(s.dis, applied, 0.5 * v, p.observer_cutoff, jn, ts)
+    ext, _ = observer_update(s.ext, applied, 0.5 * v, p.reaction_observer_cutoff, jn, ts, p.modal_nominal_damping)
+    return ObserverShares(dis, ext)
+
+
+def _modal_observers(m: ObserverShares, s: ObserverShares
+                     ) -> tuple[Elementwise, Elementwise, Elementwise, Elementwise]:
+    """``(z_dis_sum, z_dis_diff, z_ext_sum, z_ext_diff)`` from both devices' shares."""
+    return m.dis + s.dis, m.dis - s.dis, m.ext + s.ext, m.ext - s.ext
+
+
+def _split(cs: ctl.ControllerState) -> tuple[ObserverShares, ObserverShares]:
+    """Both shares of the controller's modal observers (the inverse of :func:`_modal_observers`)."""
+    return (ObserverShares(0.5 * (cs.z_dis_sum + cs.z_dis_diff), 0.5 * (cs.z_ext_sum + cs.z_ext_diff)),
+            ObserverShares(0.5 * (cs.z_dis_sum - cs.z_dis_diff), 0.5 * (cs.z_ext_sum - cs.z_ext_diff)))
+
+
+UPLINK_FIELDS = 6
+"""``(x_m, v_m, f_h sensed or None, sent_m, master's DOB share, master's RFOB share)``."""
+
+
 def _master_side(packet: Any) -> tuple[Elementwise, Elementwise]:
     """``(force, slave's sent count)`` of a downlink packet; the link's initial value (nothing arrived yet,
     or a packet of another variant) is a bare force and carries no energy."""
@@ -180,16 +228,23 @@ def step(p: Any, cs: ctl.ControllerState, ts_: TdpaState, link: Link | None, k: 
     x_m, v_m, a_m = master
     x_s, v_s, a_s = slave
     pm, ps = ts_.master, ts_.slave
+    om, os_ = ts_.master_obs, ts_.slave_obs
     if ts_.last_k != k - 1:  # first TDPA step (or after a gap): anchor the observers, book nothing
         pm, ps = replace(pm, x_prev=x_m, v_prev=v_m), replace(ps, x_prev=x_s, v_prev=v_s)
+        om, os_ = _split(cs)
     pm = book(pm, a_m, x_m)
-    packet = (x_m, v_m, a_m, master_force, pm.sent)
+    om = observer_shares(p, om, a_m, v_m)
+    packet = (x_m, v_m, master_force, pm.sent, om.dis, om.ext)
     if link is not None:
         packet = link.uplink.deliver(k, packet)
-    dx_m, dv_m, da_m, d_force = packet[:4]
-    sent_m = packet[4] if len(packet) > 4 else 0.0
+    os_ = observer_shares(p, os_, a_s, v_s)
+    if len(packet) == UPLINK_FIELDS:
+        dx_m, dv_m, d_force, sent_m = packet[:4]
+        held = ObserverShares(packet[4], packet[5])
+    else:  # another variant's packet in flight after a run-time switch: the master's share as it was
+        dx_m, dv_m, d_force, sent_m, held = packet[0], packet[1], None, 0.0, om
     ps = replace(book(ps, a_s, x_s), received=sent_m)
-    cs, out = ctl.step(p, cs, dx_m, dv_m, x_s, v_s, d_force, slave_force, da_m, a_s)
+    cs, out = ctl.step(p, cs, dx_m, dv_m, x_s, v_s, d_force, slave_force, observers=_modal_observers(held, os_))
     mass = 0.5 * p.modal_nominal_mass
     lim = p.force_limit
     slave_pc = port_step(ps, out.force_slave, v_s, x_s, a_s, p.tdpa_initial_energy, p.tdpa_slave_reserve, mass,
@@ -201,4 +256,4 @@ def step(p: Any, cs: ctl.ControllerState, ts_: TdpaState, link: Link | None, k: 
     pm = replace(pm, received=sent_s)
     master_pc = port_step(pm, f_cmd - p.tdpa_harvest_damping * v_m, v_m, x_m, a_m, p.tdpa_initial_energy,
                           p.tdpa_master_reserve, mass, lim, p.ts)
-    return cs, TdpaState(master_pc.state, slave_pc.state, k), out, master_pc.force
+    return cs, TdpaState(master_pc.state, slave_pc.state, om, os_, k), out, master_pc.force

@@ -63,9 +63,11 @@ class Teleoperator:
         x_s, v_s, a_s = slave
         if self.link is not None:
             packet = self.link.uplink.deliver(k, (x_m, v_m, a_m, master_force))
-            # After a run-time switch a variant's packets may still be in flight: modal_tdpa's (5 fields)
-            # begin with these four, modal_cdob's (7) give the master's state only.
-            x_m, v_m, a_m, master_force = packet[:4] if len(packet) <= 5 else (packet[0], packet[1], None, None)
+            # After a run-time switch a variant's packets may still be in flight: modal_tdpa's (6 fields)
+            # give the master's state and sensed force, modal_cdob's (7) the master's state only.
+            x_m, v_m, a_m, master_force = (packet if len(packet) == 4 else
+                                           (packet[0], packet[1], None, packet[2]) if len(packet) == tdpa.UPLINK_FIELDS
+                                           else (packet[0], packet[1], None, None))
         self.state, out = ctl.step(self.params, self.state, x_m, v_m, x_s, v_s, master_force, slave_force,
                                    a_m, a_s)
         command_master = out.force_master if self.link is None else self.link.downlink.deliver(k, out.force_master)
