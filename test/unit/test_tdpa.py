@@ -5,13 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from hadamard_contact_ros.bilateral import tdpa
+from hadamard_contact_ros.bilateral import delay_map, tdpa
 from hadamard_contact_ros.bilateral.config import load_config, with_values
+from hadamard_contact_ros.bilateral.energy import sampled_energy
+from hadamard_contact_ros.bilateral.params import ControllerParams
 from hadamard_contact_ros.bilateral.simulate import simulate, simulate_batch
-from hadamard_contact_ros.bilateral.tdpa_study import ObservedTeleoperator, bag_energy, cell_config, measure
+from hadamard_contact_ros.bilateral.tdpa_study import ObservedTeleoperator, cell_config, measure
+from hadamard_contact_ros.core.observer import observer_update
 
 TS = 0.001
 OBSERVER_SLACK = 5e-5
@@ -42,6 +45,50 @@ def test_exact_work_catches_what_sampled_power_misses_at_a_reversal():
     dx = v0 * TS + f / mass * TS**2 / 2  # exact ZOH displacement without damping: negative
     assert dx < 0 < v0
     assert tdpa.exact_work(f, dx, 0.0) > 0 > f * v0 * TS
+
+
+# --- the modal observers, split between the two sides ------------------------------------------------------
+
+def test_observer_shares_add_up_to_the_modal_observers():
+    """``z_vs = z^m + z^s``, ``z_vd = z^m - z^s`` for the DOB and the RFOB, on a random sequence."""
+    p = ControllerParams(reaction_observer_cutoff=400.0, modal_nominal_damping=0.3)
+    rng = np.random.default_rng(4)
+    zm, zs = tdpa.ObserverShares(), tdpa.ObserverShares()
+    z = [0.0, 0.0, 0.0, 0.0]
+    jn, ts = p.modal_nominal_mass, p.ts
+    for _ in range(300):
+        f_m, f_s, v_m, v_s = rng.normal(0, 5), rng.normal(0, 5), rng.normal(0, 0.1), rng.normal(0, 0.1)
+        zm, zs = tdpa.observer_shares(p, zm, f_m, v_m), tdpa.observer_shares(p, zs, f_s, v_s)
+        (fs, fd), (vs, vd) = (f_m + f_s, f_m - f_s), (0.5 * (v_m + v_s), 0.5 * (v_m - v_s))
+        z = [observer_update(z[0], fs, vs, p.observer_cutoff, jn, ts)[0],
+             observer_update(z[1], fd, vd, p.observer_cutoff, jn, ts)[0],
+             observer_update(z[2], fs, vs, p.reaction_observer_cutoff, jn, ts, p.modal_nominal_damping)[0],
+             observer_update(z[3], fd, vd, p.reaction_observer_cutoff, jn, ts, p.modal_nominal_damping)[0]]
+        got = (zm.dis + zs.dis, zm.dis - zs.dis, zm.ext + zs.ext, zm.ext - zs.ext)
+        np.testing.assert_allclose(got, z, rtol=0, atol=1e-12)
+
+
+def _map_cell(delay_ms: int, stiffness: float, jitter_ms: int, loss: float, seed: int):
+    """A cell of the delay map's experiment (docs/delay.md: holds long enough for 300 ms) with modal_tdpa."""
+    base = load_config()
+    sched = delay_map.schedule_for(base, delay_map.MAX_DELAY_MS / 1e3)
+    cell = delay_map.Cell('modal_tdpa', int(round(delay_ms * 1e-3 / TS)), stiffness)
+    cfg = delay_map.cell_config(delay_map.map_config(base, sched), cell, int(round(jitter_ms * 1e-3 / TS)), loss,
+                                seed)
+    return cfg, sched
+
+
+def test_jitter_leaves_the_slave_sides_hand_force_estimate_intact():
+    """40000 N/m, 100 ms, jitter 50 ms, 5 % loss: with the observers run on the held and skipped master
+    samples the slave side misjudged ``f_h + f_e`` by 2.2 N RMS in the contact hold and the slave rang
+    against the wall (9 mm/s RMS); with the master's share from the master side, 0.05 N and 0.03 mm/s."""
+    cfg, sched = _map_cell(100, 40000.0, 50, 0.05, 1)
+    run = simulate(cfg)
+    (a, b), _ = sched.windows()['contact']
+    hold = slice(int(round(a / TS)), int(round(sched.return_start / TS)))
+    err = run.ext_sum[hold] - (run.f_h[hold] + run.f_e[hold])
+    assert np.sqrt(np.mean(err**2)) < 0.2
+    assert np.sqrt(np.mean(run.v_s[hold] ** 2)) < 1e-3
 
 
 # --- the passivity controller -------------------------------------------------------------------------------
@@ -157,12 +204,16 @@ def test_switching_variants_at_run_time_keeps_the_run_going():
 @settings(max_examples=8, deadline=None, derandomize=True)
 @given(delay=st.integers(0, 300), jitter=st.integers(0, 50), loss=st.sampled_from([0.0, 0.02, 0.05]),
        log_ke=st.floats(2.0, np.log10(40000.0)), seed=st.integers(0, 1000))
+@example(delay=100, jitter=50, loss=0.05, log_ke=np.log10(40000.0), seed=1)  # the worst cells of the jitter
+@example(delay=140, jitter=50, loss=0.05, log_ke=np.log10(40000.0), seed=1)  # map before the master's observer
+@example(delay=180, jitter=50, loss=0.05, log_ke=np.log10(40000.0), seed=1)  # share: -14.3, -14.2, -12.5 mJ
 def test_observers_and_bag_energy_over_random_links(delay, jitter, loss, log_ke, seed):
-    base = with_values(load_config(), 'master_plant', duration=2.0)
-    base = with_values(base, 'slave_plant', duration=2.0)
-    cfg = cell_config(base, 'modal_tdpa', delay * TS, 10.0**log_ke, jitter * TS, loss, seed)
+    """On the delay map's experiment: both observers never below zero by more than one period's prediction
+    error, and the bag-side energy from the SAMPLED states and forces, ``sum (f_h v_m + f_e v_s) Ts`` (the
+    map's ``min_energy_sampled_J``), never below -10 mJ."""
+    cfg, _ = _map_cell(delay, 10.0**log_ke, jitter, loss, seed)
     tele = ObservedTeleoperator.of(cfg.controller)
     run = simulate(cfg, tele=tele)
     assert np.all(np.isfinite(run.x_s))
     assert np.min(tele.observers) >= -OBSERVER_SLACK
-    assert bag_energy(run).min() >= -10e-3
+    assert sampled_energy(run.f_h, run.v_m, run.f_e, run.v_s, run.ts).min() >= -10e-3
