@@ -25,7 +25,10 @@ Per port, per step ``k`` (``F_{k-1}`` the force the device applied over the last
   at the port it came in at) and only the surplus is sent to the other side;
 * beside the master, a harvesting damper ``-b v_m`` in the master command: while no force has come back
   over the link it takes energy from the hand into the master port, which funds the slave (without it a
-  long delay starves the slave: it never reaches the wall).
+  long delay starves the slave: it never reaches the wall);
+* the master's share of the modal observers runs beside the master and crosses the link with its state
+  (:func:`observer_shares`): fed the held and skipped samples of a jittered link, the observers on the
+  slave side would turn the master PC's period-2 chatter into a wrong hand force.
 
 The sum of both reservoirs plus the energy in transit is ``2 E_0 + (energy absorbed) - (energy given)``,
 so the network gives out at most ``2 E_0`` more than it took in, for any delay, jitter and loss, up to the

@@ -19,7 +19,8 @@ from hadamard_contact_ros.core.observer import observer_update
 TS = 0.001
 OBSERVER_SLACK = 5e-5
 """The observers may dip below zero by one period's prediction error, which the next period's exact booking
-catches: measured down to -22 uJ on the tables of docs/tdpa.md (50 ms jitter); asserted with 50 uJ."""
+catches: measured down to -1.9 uJ on the tables of docs/tdpa.md (with and without jitter and loss); asserted
+with 50 uJ."""
 
 
 # --- the passivity observer ---------------------------------------------------------------------------------
