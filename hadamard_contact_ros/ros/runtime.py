@@ -105,6 +105,13 @@ def parse_own_args(argv: Sequence[str], prog: str, extra: Callable[[argparse.Arg
     return parser.parse_args(list(remove_ros_args(list(argv)))[1:])
 
 
+CHECK_EVERY_S = 0.002
+"""How often the spin loop asks ``rclpy.ok()`` and the nodes' ``done`` / ``failed``: at most every 2 ms
+(and after every ``spin_once`` timeout) instead of before every callback. In lockstep a step is 8-11
+callbacks, and these checks were 8 % of the composed graph's samples (py-spy); a node that finishes or
+fails is seen at most 2 ms later."""
+
+
 def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 0.1,
                latch: _SignalLatch | None = None, drain_timeout: float = 2.0) -> int:
     """Spin until every node that can finish is done, or until shutdown. Returns the exit code."""
@@ -112,10 +119,15 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
     for n in nodes:
         executor.add_node(n)
     finishing = [n for n in nodes if hasattr(n, 'done')]
+    next_check = 0.0
     try:
-        while rclpy.ok():
-            if finishing and all(n.done for n in finishing) or any(getattr(n, 'failed', False) for n in nodes):
-                break
+        while True:
+            now = time.monotonic()
+            if now >= next_check:
+                if not rclpy.ok() or (finishing and all(n.done for n in finishing)
+                                      or any(getattr(n, 'failed', False) for n in nodes)):
+                    break
+                next_check = now + CHECK_EVERY_S
             if latch is not None and latch.count:
                 _drain(executor, nodes, latch, drain_timeout)
                 break
