@@ -4,7 +4,11 @@ dropped message costs only the step it fed, which the controller names.
 
 The bag is recorded here by a short lockstep run in which the operator pushes from the start (so the
 commands are not zero). The player (``test/helpers/bag_play.py``) publishes in bag-time order with the
-recorded QoS and rosbag2's depth, waits for discovery only, never for an answer. Where the bag time is the
+recorded QoS, waits for discovery only, never for an answer. Its depth is 1000, as a
+``--qos-profile-overrides-path`` file gives ``ros2 bag play``: with rosbag2's default of 10 a controller
+that falls 10 samples behind the player (at ``--rate 5``, 2 ms; a busy machine does that) loses inputs, which
+it then names as missed steps (as the dropped-message test shows), so the test would measure the
+machine's speed. Where the bag time is the
 recorder's receipt time (the newest ``/clock`` tick it had seen), a state of step ``k+1`` can come before
 the other state of step ``k`` (the shipped ``test/data/bilateral_0.1s``: taken in its order, a controller
 that refuses a step ahead of the next one, as in a run, answers 38 steps and refuses the other 125
@@ -61,7 +65,7 @@ def _replay(run: Path, tmp_path: Path, domain: int, expect: int, *play_args: str
     (as a bag_recorder recorded them) and the controller's log."""
     ctrl, _ = replay_into([*node, '--ros-args', '--params-file', str(run / 'params.yaml'), '-p', 'replay:=true',
                            '-p', 'autostart:=true'],
-                          [PY, PLAY, str(run / 'bag'), '--topics', *states, *play_args],
+                          [PY, PLAY, str(run / 'bag'), '--topics', *states, '--depth', '1000', *play_args],
                           commands, tmp_path / 'replay', domain, expect)
     return _commands(tmp_path / 'replay', commands), ctrl.err
 

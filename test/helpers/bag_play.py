@@ -1,13 +1,14 @@
 """A test player that does what ``ros2 bag play BAG --topics ... [--rate R]`` does, no more:
 
-    python test/helpers/bag_play.py BAG --topics /a /b [--rate 5] [--drop /b:37] [--order bag|stamp]
+    python test/helpers/bag_play.py BAG --topics /a /b [--rate 5] [--drop /b:37] [--order bag|stamp] [--depth N]
 
 * reads the bag with the package's reader and publishes the raw messages in bag-time order (storage order
   among equal times), paced so message ``i`` goes out at ``start + (t_i - t_0) / rate``; no reordering by
   stamp (``--order stamp`` sorts by header stamp first, for a bag whose bag time is its receipt time, and
   then paces by the stamps, which is what the bag time of such a bag would be);
 * QoS as rosbag2's player: the recorded offer's reliability and durability, keep-last with its default
-  depth 10 (the recorded ``history: unknown, depth: 0`` carries no depth);
+  depth 10 (the recorded ``history: unknown, depth: 0`` carries no depth), or ``--depth N`` as a
+  ``--qos-profile-overrides-path`` file with ``history: keep_last, depth: N`` gives it;
 * waits only for discovery (every publisher matched to a subscription), never for an answer;
 * ``--drop TOPIC:STEP`` leaves out the message of TOPIC stamped with STEP (Ts from ``--ts``).
 
@@ -40,6 +41,7 @@ def main() -> int:
     ap.add_argument('--drop', action='append', default=[], metavar='TOPIC:STEP')
     ap.add_argument('--ts', type=float, default=0.001)
     ap.add_argument('--timeout', type=float, default=120.0)
+    ap.add_argument('--depth', type=int, default=ROSBAG2_DEPTH)
     a = ap.parse_args()
     ts_ns = int(round(a.ts * 1e9))
     drops = {(t, int(k)) for t, _, k in (d.rpartition(':') for d in a.drop)}
@@ -52,14 +54,14 @@ def main() -> int:
                 rows.append((m.timestamp_ns if a.order == 'bag' else stamp_ns, m.topic, m.msgtype, bytes(m.data)))
         if a.order == 'stamp':
             rows.sort(key=lambda r: r[0])  # stable: storage order among equal stamps
-        qos = {t: offer_qos(ti.offered_qos_profiles, ROSBAG2_DEPTH) for t, ti in bag.info.topics.items()}
+        qos = {t: offer_qos(ti.offered_qos_profiles, a.depth) for t, ti in bag.info.topics.items()}
         types = {t: ti.msgtype for t, ti in bag.info.topics.items()}
     rclpy.init()
     node = rclpy.create_node('rosbag2_player')
     pubs = {}
     for t in a.topics:
         q = qos[t]
-        q.history, q.depth = HistoryPolicy.KEEP_LAST, ROSBAG2_DEPTH
+        q.history, q.depth = HistoryPolicy.KEEP_LAST, a.depth
         pubs[t] = node.create_publisher(message_class(types[t]), t, q)
     end = time.monotonic() + a.timeout
     while any(p.get_subscription_count() < 1 for p in pubs.values()):
