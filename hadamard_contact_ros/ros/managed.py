@@ -18,10 +18,11 @@ from typing import Any, TypeGuard
 
 from lifecycle_msgs.msg import State
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
 from hadamard_contact_ros.params.errors import ParameterError
-from hadamard_contact_ros.ros.realtime import demotion_note
+from hadamard_contact_ros.ros.realtime import RECHECK_S, demotion_note, realtime_priority
 from hadamard_contact_ros.ros.throttle import ThrottledLog
 
 AUTOSTART = 'autostart'
@@ -51,6 +52,8 @@ class ManagedNode(LifecycleNode):
         self.configure_error = ''
         """The one-line reason of the last failed configure ('' if none)."""
         self.rejects = ThrottledLog(self.get_logger())
+        if realtime_priority():  # (threads Fast DDS starts later, too)
+            self.create_timer(RECHECK_S, self._demote_dds_threads, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # -- to be provided by subclasses -------------------------------------------------------------
     def configure(self) -> None:

@@ -7,7 +7,8 @@ holds the rate while other work loads the machine. Fast DDS's ``dds.asyn.*`` thr
 writers' repairs and heartbeats) spin at a real-time priority, starving every normal-priority process of
 the core (docs/benchmarks.md, "Real-time scheduling"). :func:`demote_helper_threads` puts
 those threads back under ``SCHED_OTHER``; the nodes call it after each lifecycle transition that may have
-made new ones.
+made new ones, and every :data:`RECHECK_S` (Fast DDS starts some of them lazily, at a moment that depends
+on the machine's load: a recorder that looked once, at its start, found none in a run on a busy machine).
 """
 
 from __future__ import annotations
@@ -17,6 +18,10 @@ from pathlib import Path
 
 HELPER_PREFIXES = ('dds.asyn',)
 """Threads (by ``comm`` name) that run under normal scheduling in a real-time process."""
+
+RECHECK_S = 1.0
+"""How often a real-time node process looks again for helper threads to demote (a read of
+``/proc/self/task``)."""
 
 
 def realtime_priority() -> int:
