@@ -10,7 +10,7 @@ beside it is ``--processes per-node`` (over shared memory). Both free-running at
 sent -> the command computed from it applied); medians over the rounds at the end, against the targets of
 ``bench.free_running``. Needs root (``ip netns add``).
 
-    sudo .venv/bin/python -m bench.two_hosts [--duration 60] [--rounds 3] [--realtime 80] [--json FILE]
+    .venv/bin/python -m bench.two_hosts [--duration 60] [--rounds 3] [--realtime 80] [--json FILE]
 """
 
 from __future__ import annotations
@@ -98,7 +98,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f'round {r + 1}/{a.rounds}', flush=True)
         order = list(modes) if r % 2 == 0 else list(modes)[::-1]
         for mode in order:
-            f = modes[mode]()
+            try:
+                f = modes[mode]()
+            except _netns().NetnsRefused as e:
+                print(f'two_hosts: {e} (run as root)', file=sys.stderr)
+                return 2
+            except RuntimeError as e:
+                print(f'two_hosts: {mode}: {e}', file=sys.stderr)
+                return 1
             runs[mode].append(f)
             print(line(mode, f), flush=True)
     print(f'medians over {a.rounds} rounds ({time.monotonic() - t0:.0f} s), --realtime {a.realtime}:')
