@@ -3,14 +3,15 @@
 The two hosts are two network namespaces joined by a veth pair (``test/netns_helpers.py``, as in
 ``test/graph/test_two_hosts.py``): the master side (``experiments/bilateral.sh --side master``) in one, the
 slave side with the recorder in the other, DDS over UDP on that link only (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``,
-``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``). Every node is its own process on both hosts, so the one-host run
-beside it is ``--processes per-node`` (over shared memory). Both free-running at 1 kHz with the recorder,
+``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``), in the layout ``--processes`` gives (every node its own process,
+or one process per side), and the one-host run beside it in the same layout (over shared memory). Both free-running at 1 kHz with the recorder,
 ``--realtime PRIO`` unless ``--realtime 0``. Per run and plant, from each side's ``run.json``: the stale share
 (steps without a fresh input), the step period median / p99 / max and the master's loop latency (its state
 sent -> the command computed from it applied); medians over the rounds at the end, against the targets of
 ``bench.free_running``. Needs root (``ip netns add``).
 
-    .venv/bin/python -m bench.two_hosts [--duration 60] [--rounds 3] [--realtime 80] [--json FILE]
+    .venv/bin/python -m bench.two_hosts [--duration 60] [--rounds 3] [--realtime 80]
+        [--processes per-node|per-side] [--json FILE]
 """
 
 from __future__ import annotations
@@ -40,13 +41,13 @@ def _netns():
     return netns_helpers
 
 
-def two_host_run(duration: float, realtime: int) -> dict:
+def two_host_run(duration: float, realtime: int, processes: str) -> dict:
     """One free-running run across two fresh namespaces; ``free_figures`` of the two sides' timings."""
     from hadamard_contact_ros.experiment.domain import DomainLease
     nh = _netns()
     out = Path(tempfile.mkdtemp(prefix='hcr-two-hosts-'))
     env = dict(os.environ, FASTDDS_BUILTIN_TRANSPORTS='UDPv4', PYTHONUNBUFFERED='1')
-    args = ['--timing', 'free_running', '--duration', repr(duration), '--allow-faults']
+    args = ['--timing', 'free_running', '--duration', repr(duration), '--allow-faults', '--processes', processes]
     args += ['--realtime', str(realtime)] if realtime else []
     hosts = nh.make_two_hosts()
     try:
@@ -86,11 +87,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--duration', type=float, default=60.0, help='free-running seconds per run')
     ap.add_argument('--rounds', type=int, default=3)
     ap.add_argument('--realtime', type=int, default=80, help='SCHED_FIFO priority of the node processes, 0: normal')
+    ap.add_argument('--processes', choices=('per-node', 'per-side'), default='per-node',
+                    help='every node its own process, or one process per side (both hosts and the one-host run)')
     ap.add_argument('--json', type=Path, default=None, help='write every figure to this file')
     a = ap.parse_args(argv)
     sigterm_raises()
-    modes = {'two hosts': lambda: two_host_run(a.duration, a.realtime),
-             'one host': lambda: free_figures(graph_run('per-node', 'free_running', a.duration, [],
+    modes = {'two hosts': lambda: two_host_run(a.duration, a.realtime, a.processes),
+             'one host': lambda: free_figures(graph_run(a.processes, 'free_running', a.duration, [],
                                                         realtime=a.realtime))}
     runs: dict[str, list[dict]] = {m: [] for m in modes}
     t0 = time.monotonic()
@@ -108,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
                 return 1
             runs[mode].append(f)
             print(line(mode, f), flush=True)
-    print(f'medians over {a.rounds} rounds ({time.monotonic() - t0:.0f} s), --realtime {a.realtime}:')
+    print(f'medians over {a.rounds} rounds ({time.monotonic() - t0:.0f} s), --processes {a.processes}, '
+          f'--realtime {a.realtime}:')
     summary = {}
     for mode, fs in runs.items():
         med = {k: statistics.median(f[k] for f in fs) for k in ('stale_percent', 'period_p99_ms', 'period_max_ms')}

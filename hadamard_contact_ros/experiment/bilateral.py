@@ -116,7 +116,7 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
     free = plant.get('timing') == 'free_running'
     period = cfg.master.ts / (plant.get('real_time_factor') or 1.0)
     answering, finishing = graph_specs(params_file, processes, executor, nice, realtime)
-    if side is not None:  # (every node its own process: sides.run_side starts them one by one)
+    if side is not None:  # (sides.run_side starts this side's processes)
         ran = sides.run_side(side, answering + finishing, recorder_spec(bag, storage, realtime), out, timeout,
                              cfg.steps, cfg.master.ts)
     else:
@@ -160,8 +160,9 @@ def main(argv: list[str] | None = None) -> None:
     if a.side is None and (a.domain_id is not None or a.discovery is not None):
         ap.error('--domain-id and --discovery are for a --side run (a normal run leases a domain of its own)')
     if a.side is not None:
-        if a.offline or a.processes != 'per-node' or len(a.controller) > 1:
-            ap.error('--side runs one controller as separate node processes (no --offline, --processes)')
+        if a.offline or a.processes == 'one' or len(a.controller) > 1:
+            ap.error('--side runs one controller, every node its own process or one process for the side '
+                     '(no --offline, --processes one)')
         try:
             a.side_run = sides.resolve(a.side, a.domain_id, a.discovery, a.peer_timeout, dict(os.environ))
         except ValueError as e:

@@ -31,6 +31,7 @@ from hadamard_contact_ros.experiment.domain import domain_env
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.experiment.graph import NodeSpec
 from hadamard_contact_ros.experiment.lifecycle_client import LifecycleClient, managed_start
+from hadamard_contact_ros.experiment.processes import side_process
 from hadamard_contact_ros.experiment.supervisor import Supervisor
 from hadamard_contact_ros.files import write_atomic
 
@@ -191,7 +192,9 @@ def run_side(side: Side, specs: list[NodeSpec], recorder: NodeSpec, out: Path, t
     """Run this host's side to its end (see the module doc); returns what :func:`runner.run_processes`
     returns, plus ``side`` and ``watchdog`` (the plant's trips). Raises :class:`ExperimentError`."""
     by_name = {s.name: s for s in specs}
-    plant = PLANT[side.side]
+    composed = side_process(side.side) in by_name  # --processes per-side: this side is one process
+    own = [side_process(side.side)] if composed else [n for n in NODES[side.side] if n != runner.RECORDER]
+    plant = side_process(side.side) if composed else PLANT[side.side]  # the process that ends the run
     sup = Supervisor(out / 'logs', side.env())
     runner.begin(sup)
     write_atomic(out / 'logs' / 'domain_id', f'{side.domain_id}\n')
@@ -200,11 +203,11 @@ def run_side(side: Side, specs: list[NodeSpec], recorder: NodeSpec, out: Path, t
         if side.side == 'slave':
             rec = side_recorder(recorder, side.peer_timeout)
             sup.start(rec.name, rec.argv())
-            for name in ('environment', plant, 'bilateral_controller'):
+            for name in own:
                 sup.start(name, by_name[name].argv())
             conduct(side, sup)
         else:  # managed nodes: the slave side's runner configures and activates them across the link
-            for name in NODES['master']:
+            for name in own:
                 sup.start(name, by_name[name].argv())
         t_loop = time.monotonic()
         runner.watch(sup, (plant,), timeout)

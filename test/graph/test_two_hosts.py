@@ -191,9 +191,11 @@ def test_a_side_run_without_a_usable_domain_is_a_usage_error(args, message):
 
 
 @pytest.mark.graph
-def test_lockstep_across_two_hosts_equals_simulate(hosts, domain, tmp_path):
+@pytest.mark.parametrize('processes', ['per-node', 'per-side'])
+def test_lockstep_across_two_hosts_equals_simulate(hosts, domain, tmp_path, processes):
+    """Every node its own process on each host, or one process per host (``--processes per-side``)."""
     sent0 = hosts.bytes_sent(hosts.master_ns, hosts.master_if), hosts.bytes_sent(hosts.slave_ns, hosts.slave_if)
-    done = run_both(hosts, domain, tmp_path, '--duration', '0.6')
+    done = run_both(hosts, domain, tmp_path, '--duration', '0.6', '--processes', processes)
     for side, (rc, text) in done.items():
         assert rc == 0, f'{side} side:\n{text}'
     sent = (hosts.bytes_sent(hosts.master_ns, hosts.master_if) - sent0[0],
@@ -207,6 +209,11 @@ def test_lockstep_across_two_hosts_equals_simulate(hosts, domain, tmp_path):
     assert not (tmp_path / 'master' / 'bag').exists(), 'the master side records nothing'
     slave = tmp_path / 'slave'
     assert (slave / 'metrics.json').exists() and (slave / 'run.json').exists()
+    procs = {'per-node': (['operator', 'master_plant'], ['environment', 'slave_plant', 'bilateral_controller']),
+             'per-side': (['master_side'], ['slave_side'])}[processes]
+    for side, names in zip(('master', 'slave'), procs):
+        started = set(json.loads((tmp_path / side / 'run.json').read_text())['commands'])
+        assert started - {'bag_recorder'} == set(names), (side, started)
 
 
 @pytest.mark.graph
