@@ -26,6 +26,7 @@ from hadamard_contact_ros.bilateral import topics as T
 from hadamard_contact_ros.bilateral.bag_io import run_from_bag
 from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG, NODES, load_config, parse_overrides
 from hadamard_contact_ros.bilateral.offline import check_steps, run_offline
+from hadamard_contact_ros.bilateral.params import CONTROLLERS
 from hadamard_contact_ros.bilateral.report import report_comparison, report_run
 from hadamard_contact_ros.bilateral.simulate import BilateralRun
 from hadamard_contact_ros.experiment import processes as P
@@ -138,7 +139,7 @@ def run_graph(config: Path, controller: str, sets: list[str], out: Path, storage
 def main(argv: list[str] | None = None) -> None:
     ap = Parser(prog='bilateral.sh', description=__doc__.split('\n\n')[0])
     ap.add_argument('--controller', type=controllers_arg, default=['modal'],
-                    help='controller(s), comma separated: modal, position_symmetric, position_symmetric_dob')
+                    help=f'controller(s), comma separated: {", ".join(CONTROLLERS)}')
     ap.add_argument('--duration', type=float, default=None, help='simulated seconds (default: params file)')
     ap.add_argument('--timing', choices=('lockstep', 'free_running'), default=None)
     add_common_args(ap, config=DEFAULT_CONFIG, set_metavar='NODE.PARAM=VALUE',
