@@ -334,39 +334,50 @@ def test_lockstep_stalled_controller_names_the_missing_input(tmp_path):
 
 def test_two_experiments_at_once_do_not_interfere(tmp_path):
     """Two runners at the same time: one plain, one over a delayed, jittery, lossy master-slave link (so
-    this also shows the controller node's channel equal to simulate's). Each bag equals its simulate."""
+    this also shows the controller node's channel equal to simulate's). Each bag equals its simulate.
+
+    That they overlap is made, not hoped for: run ``a`` is held mid-run (its master plant stopped with
+    SIGSTOP once both plants started; lockstep waits, and the plants' stall timeout is long) while run
+    ``b`` runs from start to end, then ``a`` goes on. Two graphs started side by side on a busy machine
+    did not always overlap: one could end before the other's controller was up."""
     a, b = tmp_path / 'a', tmp_path / 'b'
-    pa = start_experiment(RUNNER, '--duration', '0.4', '--out', str(a))
-    pb = start_experiment(RUNNER, '--duration', '0.4', '--out', str(b),
-                          '--set', 'bilateral_controller.channel_delay_steps=20',
-                          '--set', 'bilateral_controller.channel_jitter_steps=3',
-                          '--set', 'bilateral_controller.channel_loss=0.1',
-                          '--set', 'bilateral_controller.channel_seed=5')
+    hold = ('--set', 'master_plant.stall_timeout=600.0', '--set', 'slave_plant.stall_timeout=600.0')
+    pa = start_experiment(RUNNER, '--duration', '2', '--real-time-factor', '1.0', '--out', str(a), *hold)
+    pids = {}
     try:
+        pids = wait_started(a, pa)
+        signal_pid(pids['master_plant'], signal.SIGSTOP)
+        pb = start_experiment(RUNNER, '--duration', '0.4', '--out', str(b),
+                              '--set', 'bilateral_controller.channel_delay_steps=20',
+                              '--set', 'bilateral_controller.channel_jitter_steps=3',
+                              '--set', 'bilateral_controller.channel_loss=0.1',
+                              '--set', 'bilateral_controller.channel_seed=5')
+        try:
+            rb = pb.communicate(timeout=240)
+        finally:
+            stop_runner(pb)
+        signal_pid(pids['master_plant'], signal.SIGCONT)
         ra = pa.communicate(timeout=240)
-        rb = pb.communicate(timeout=240)
     finally:
+        if 'master_plant' in pids:
+            signal_pid(pids['master_plant'], signal.SIGCONT)
         stop_runner(pa)
-        stop_runner(pb)
     assert pa.returncode == 0 and pb.returncode == 0, (ra, rb)
     ja, jb = (json.loads((d / 'run.json').read_text()) for d in (a, b))
     assert ja['domain_id'] != jb['domain_id']
-    # They did run at once: each graph's nodes were up while the other's plants were stepping.
+    # They did run at once: a's nodes were up while b's plants were stepping.
     def span(d, node, first, last):
         """Wall times (from the ROS log lines) of the first line with ``first`` and the last with ``last``."""
         stamps = re.findall(r'\[(\d+\.\d+)\] \[[^\]]+\]: (.*)', read_text(d / 'logs' / f'{node}.log'))
         return (next(float(t) for t, msg in stamps if first in msg),
                 next(float(t) for t, msg in reversed(stamps) if last in msg))
-    for x, y in ((a, b), (b, a)):
-        loop0, loop1 = span(x, 'master_plant', 'starting:', 'finished at step')
-        up0, up1 = span(y, 'bilateral_controller', 'controller ', 'fault counters')
-        if loop0 < up1 and up0 < loop1:
-            break
-    else:
-        pytest.fail('the two runs did not overlap in time; nothing was tested')
+    loop0, loop1 = span(b, 'master_plant', 'starting:', 'finished at step')
+    up0, up1 = span(a, 'bilateral_controller', 'controller ', 'fault counters')
+    assert up0 < loop0 and loop1 < up1, ((loop0, loop1), (up0, up1))
     for d in (a, b):
         assert_equals_simulate(run_from_bag(d / 'bag'), simulate(load_config(d / 'params.yaml')))
     # Different runs, so a crossed message would have shown as a mismatch above.
     ra, rb = run_from_bag(a / 'bag'), run_from_bag(b / 'bag')
-    assert not np.allclose(ra.cmd_m, rb.cmd_m)
+    n = min(len(ra.cmd_m), len(rb.cmd_m))
+    assert not np.allclose(ra.cmd_m[:n], rb.cmd_m[:n])
     assert 'delay 20 steps, jitter 3, loss 0.1, seed 5' in read_text(b / 'logs' / 'bilateral_controller.log')
