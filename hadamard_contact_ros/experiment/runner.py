@@ -207,10 +207,17 @@ def end(sup: Supervisor) -> None:
     sup.close()
 
 
+NODE_GRACE = 20.0
+"""Seconds an answering node has after SIGINT before SIGKILL. Its own way out takes up to the drain (2 s),
+the acknowledgements (:data:`hadamard_contact_ros.ros.runtime.ACK_TIMEOUT`, 5 s) and the executor's
+shutdown (1 s), and then the middleware's teardown: with a 10 s grace, on a machine whose two cores were
+busy, an environment node that had said ``inactive`` was killed before it exited."""
+
+
 def stop_graph(sup: Supervisor, finishing: Sequence[str]) -> tuple[dict[str, int], dict[str, int]]:
     """After the finishing nodes' end: SIGINT the answering nodes, then the recorder (if any), so it drains
     and closes the bag; their exit codes and the recorder's."""
-    codes = sup.stop([n for n in sup.procs if n not in finishing and n != RECORDER])
+    codes = sup.stop([n for n in sup.procs if n not in finishing and n != RECORDER], grace=NODE_GRACE)
     rec = sup.stop([RECORDER], grace=20.0) if RECORDER in sup.procs else {}
     return codes, rec
 

@@ -44,8 +44,8 @@ NodeFactory = Callable[..., Node]
 
 ACK_TIMEOUT = 5.0
 """Seconds the publishers of a process may wait, all together, on the way out for their reliable samples to
-be acknowledged (the runner's grace is 10 s). A sample a busy
-reader's shared-memory port dropped is repaired at the writer's next heartbeat (every 3 s in Fast DDS), so
+be acknowledged (the runner's grace is 20 s, ``experiment.runner.NODE_GRACE``). A sample a busy reader's
+shared-memory port dropped is repaired at the writer's next heartbeat (every 3 s in Fast DDS), so
 anything shorter can lose the tail of a run for a recorder that fell behind (measured: a recorder got 103 of
 601 states with a 1 s wait, all of them with this one)."""
 
