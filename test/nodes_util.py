@@ -65,6 +65,18 @@ class Proc:
                                          f'stderr={self.err[-20:]}')
                 self._cv.wait(0.05)
 
+    def wait_log(self, text: str, timeout: float = 60.0) -> str:
+        """The first line of stderr (a node's log) that contains ``text``; ``timeout`` is a guard."""
+        end = time.monotonic() + timeout
+        with self._cv:
+            while True:
+                for line in self.err:
+                    if text in line:
+                        return line
+                if self.p.poll() is not None or time.monotonic() > end:
+                    raise AssertionError(f'no log line with {text!r}; rc={self.p.poll()} stderr={self.err[-20:]}')
+                self._cv.wait(0.05)
+
     def stop(self, grace: float = 60.0) -> int:
         """SIGINT, then SIGKILL after ``grace`` s (a guard for a loaded machine); returns the exit code."""
         if self.p.poll() is None:
@@ -129,12 +141,14 @@ def message_count(bag: Path) -> int:
 
 
 def replay_into(node: Sequence[str], player: Sequence[str], commands: Sequence[str], out: Path, domain: int,
-                expect: int, timeout: float = 120.0) -> tuple[Proc, Proc]:
+                expect: int, timeout: float = 120.0, resume_file: Path | None = None) -> tuple[Proc, Proc]:
     """Start a responder (``node``, its command line) and a recorder of its ``commands`` into ``out``; once
     the recorder records, play a bag with ``player`` (its command line; it must exit 0), and wait until the
     recorder holds ``expect`` messages or the responder has ended (a player does not wait for answers;
     ``timeout`` is a generous guard, not a timing assertion); then stop all three, asserting that responder
-    and recorder exit 0. Returns the responder and the player (their collected output)."""
+    and recorder exit 0. With ``resume_file`` (a player started paused, resumed when that file exists), the
+    file is made once the responder logs ``replay: inputs matched``: nothing is sent before the responder's
+    subscriptions know the player. Returns the responder and the player (their collected output)."""
     env = ros_env(domain)
     ctrl = Proc(list(node), env)
     listed = ', '.join(f"'{t}'" for t in commands)
@@ -143,6 +157,9 @@ def replay_into(node: Sequence[str], player: Sequence[str], commands: Sequence[s
     try:
         rec.wait_line('recording ', timeout=timeout)
         play = Proc(list(player), env)
+        if resume_file is not None:
+            ctrl.wait_log('replay: inputs matched', timeout=timeout)
+            resume_file.touch()
         assert play.p.wait(2.5 * timeout) == 0, play.err
         deadline = time.monotonic() + timeout
         while ctrl.p.poll() is None and time.monotonic() < deadline and message_count(out) < expect:

@@ -20,6 +20,8 @@ import json
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from rclpy.clock import Clock, ClockType
+
 from hadamard_contact_ros.lockstep.admission import Pin
 from hadamard_contact_ros.lockstep.barrier import Offer, Responder
 from hadamard_contact_ros.lockstep.grid import period_ns
@@ -32,6 +34,9 @@ from hadamard_contact_ros.ros.messages import Rejected
 from hadamard_contact_ros.ros.params import DeclaredParams
 from hadamard_contact_ros.ros.plant_base import Input
 from hadamard_contact_ros.ros.throttle import ThrottledLog
+
+MATCH_CHECK_S = 0.01
+"""Replay: how often (steady seconds) the input subscriptions are asked whether they matched a publisher."""
 
 
 class ResponderNode(ManagedNode):
@@ -80,10 +85,29 @@ class ResponderNode(ManagedNode):
         self.guard = PublisherGuard(self, [s.topic for s in inputs.values()], expected, self._fail)
         # A replay has no plant to re-send what a full reader queue would drop: the reader keeps everything.
         profile = qos.RECORDER if replay else qos.LATEST if tp.timing == 'free_running' else qos.LOOP
-        for name, spec in inputs.items():
-            self.create_subscription(spec.msg_type, spec.topic, self.gated(spec.topic, self._make_cb(name, spec)),
-                                     profile, raw=True)
+        self._input_subs = [self.create_subscription(spec.msg_type, spec.topic,
+                                                     self.gated(spec.topic, self._make_cb(name, spec)),
+                                                     profile, raw=True)
+                            for name, spec in inputs.items()]
+        if replay:
+            self._match_timer = self.create_timer(MATCH_CHECK_S, self._report_matched,
+                                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.diagnostics = Diagnostics(self, self.counters)
+
+    def _report_matched(self) -> None:
+        """Replay: log ``replay: inputs matched`` once every input subscription has matched a publisher.
+
+        A reliable publisher that sees this node's subscription may still be unknown to the subscription
+        (each side matches on its own); what it sends before then reaches this node only as a late
+        retransmission, after later steps were answered, and those steps count as missed. A player started
+        paused and resumed on this line (``ros2 bag play --start-paused``, then the space key; ``bag_player
+        --start-paused``, then ``~/resume``) loses nothing to discovery."""
+        counts = {s.topic_name: s.get_publisher_count() for s in self._input_subs}
+        if min(counts.values(), default=0) < 1:
+            return
+        self._match_timer.cancel()
+        self.get_logger().info('replay: inputs matched (' + ', '.join(f'{t}: {n} publisher{"s" * (n != 1)}'
+                                                                      for t, n in counts.items()) + ')')
 
     def counters(self) -> dict[str, int]:
         """Fault counters (``/diagnostics`` and the log line at the end); subclasses add theirs."""

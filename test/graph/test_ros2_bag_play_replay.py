@@ -8,7 +8,11 @@ recorded QoS, waits for discovery only, never for an answer. Its depth is 1000, 
 ``--qos-profile-overrides-path`` file gives ``ros2 bag play``: with rosbag2's default of 10 a controller
 that falls 10 samples behind the player (at ``--rate 5``, 2 ms; a busy machine does that) loses inputs, which
 it then names as missed steps (as the dropped-message test shows), so the test would measure the
-machine's speed. Where the bag time is the
+machine's speed. The player starts paused and resumes once the controller logs ``replay: inputs matched``
+(as a user resumes ``ros2 bag play --start-paused``): a reliable publisher that already sees the
+controller's subscription may still be unknown to it, and what it sends then arrives only as a late
+retransmission, after later steps were answered (on a busy machine, steps 0 to 117 of the paddle-foot
+replay were missed so). Where the bag time is the
 recorder's receipt time (the newest ``/clock`` tick it had seen), a state of step ``k+1`` can come before
 the other state of step ``k`` (the shipped ``test/data/bilateral_0.1s``: taken in its order, a controller
 that refuses a step ahead of the next one, as in a run, answers 38 steps and refuses the other 125
@@ -63,10 +67,12 @@ def _replay(run: Path, tmp_path: Path, domain: int, expect: int, *play_args: str
             commands: tuple[str, ...] = (T.MASTER_COMMAND, T.SLAVE_COMMAND)) -> tuple[dict, list[str]]:
     """Play the run's ``states`` into a fresh controller (replay mode); returns the ``commands`` it sent
     (as a bag_recorder recorded them) and the controller's log."""
+    resume = tmp_path / 'resume'
     ctrl, _ = replay_into([*node, '--ros-args', '--params-file', str(run / 'params.yaml'), '-p', 'replay:=true',
                            '-p', 'autostart:=true'],
-                          [PY, PLAY, str(run / 'bag'), '--topics', *states, '--depth', '1000', *play_args],
-                          commands, tmp_path / 'replay', domain, expect)
+                          [PY, PLAY, str(run / 'bag'), '--topics', *states, '--depth', '1000',
+                           '--resume-file', str(resume), *play_args],
+                          commands, tmp_path / 'replay', domain, expect, resume_file=resume)
     return _commands(tmp_path / 'replay', commands), ctrl.err
 
 

@@ -10,10 +10,12 @@
   depth 10 (the recorded ``history: unknown, depth: 0`` carries no depth), or ``--depth N`` as a
   ``--qos-profile-overrides-path`` file with ``history: keep_last, depth: N`` gives it;
 * waits only for discovery (every publisher matched to a subscription), never for an answer;
-* ``--drop TOPIC:STEP`` leaves out the message of TOPIC stamped with STEP (Ts from ``--ts``).
+* ``--drop TOPIC:STEP`` leaves out the message of TOPIC stamped with STEP (Ts from ``--ts``);
+* ``--resume-file PATH``: once matched, waits until PATH exists before the first message, as
+  ``ros2 bag play --start-paused`` waits for the space key.
 
-Prints ``played N messages`` once every sample is acknowledged, and exits 0 (3: no subscriber matched
-within ``--timeout``).
+Prints ``played N messages`` once every sample is acknowledged, and exits 0 (3: no subscriber matched, or no resume
+file, within ``--timeout``).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 import rclpy
 from rclpy.duration import Duration
@@ -42,6 +45,7 @@ def main() -> int:
     ap.add_argument('--ts', type=float, default=0.001)
     ap.add_argument('--timeout', type=float, default=120.0)
     ap.add_argument('--depth', type=int, default=ROSBAG2_DEPTH)
+    ap.add_argument('--resume-file', type=Path)
     a = ap.parse_args()
     ts_ns = int(round(a.ts * 1e9))
     drops = {(t, int(k)) for t, _, k in (d.rpartition(':') for d in a.drop)}
@@ -67,6 +71,11 @@ def main() -> int:
     while any(p.get_subscription_count() < 1 for p in pubs.values()):
         if time.monotonic() > end:
             print('no subscriber matched', file=sys.stderr)
+            return 3
+        time.sleep(0.01)
+    while a.resume_file is not None and not a.resume_file.exists():
+        if time.monotonic() > end:
+            print(f'not resumed: no {a.resume_file}', file=sys.stderr)
             return 3
         time.sleep(0.01)
     start = time.monotonic()
