@@ -43,6 +43,7 @@ from hadamard_contact_ros.experiment.cli_args import (
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.experiment.graph import NodeSpec
 from hadamard_contact_ros.experiment.progress import Progress
+from hadamard_contact_ros.files import write_atomic
 from hadamard_contact_ros.params.yaml_file import load_params_file
 
 PLANTS = ('master_plant', 'slave_plant')
@@ -199,7 +200,7 @@ def _run(a: argparse.Namespace) -> int | None:
         print(f'bilateral: running {name} graph -> {where}', flush=True)
         summary = run_graph(a.config, name, sets, where, a.storage, a.processes, a.executor, a.timeout,
                             a.start_timeout, a.max_stale_share, a.side_run, a.nice, a.realtime)
-        (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
+        write_atomic(where / 'run.json', json.dumps(summary, indent=2) + '\n')
         if a.side == 'master':
             print(f'bilateral: master side: {summary["steps"]} steps at {summary["steps_per_second"]:.0f} '
                   f'steps/s; the slave side records the bag; wrote {where}', flush=True)

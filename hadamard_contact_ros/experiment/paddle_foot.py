@@ -27,6 +27,7 @@ from hadamard_contact_ros.experiment.cli_args import Parser, add_common_args, de
 from hadamard_contact_ros.experiment.cli_args import foot_run_sets as run_sets
 from hadamard_contact_ros.experiment.errors import ExperimentError
 from hadamard_contact_ros.experiment.progress import Progress
+from hadamard_contact_ros.files import write_atomic
 from hadamard_contact_ros.foot import topics as T
 from hadamard_contact_ros.foot.analysis import label_of, report_comparison, report_result, summary_line
 from hadamard_contact_ros.foot.bag_io import result_from_bag
@@ -139,7 +140,7 @@ def _run(a: argparse.Namespace) -> int:
         print(f'paddle_foot: running the {name} graph -> {where}', flush=True)
         summary = run_graph(a.config, sets, where, a.storage, a.processes, a.executor, a.timeout,
                             a.start_timeout, a.max_stale_share, a.nice, a.realtime)
-        (where / 'run.json').write_text(json.dumps(summary, indent=2) + '\n')
+        write_atomic(where / 'run.json', json.dumps(summary, indent=2) + '\n')
         free = effective_sections(a.config, sets)[PLANT].get('timing') == 'free_running'
 
         def read(rep: dict[str, Any], where: Path = where, steps: int = summary['steps'],

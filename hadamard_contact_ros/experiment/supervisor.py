@@ -21,6 +21,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import threading
 import time
 from collections.abc import Sequence
@@ -145,7 +146,12 @@ class Supervisor:
             else:
                 _signal_group(p.pid, signal.SIGKILL)  # stray children of an exited node
         exits = {n: q.poll() for n, q in self.procs.items() if q.poll() is not None}
-        write_atomic(self.logs / 'exits.json', json.dumps(exits) + '\n')
+        try:
+            write_atomic(self.logs / 'exits.json', json.dumps(exits) + '\n')
+        except OSError as e:
+            # A stop runs in the run's ``finally``: raising here would replace the run's own failure (the
+            # recorder's full disk) with this one. The exit codes are returned all the same.
+            print(f'warning: {e}', file=sys.stderr, flush=True)
         return {p.name: p.popen.wait() for p in procs}  # each has exited (above): wait() returns its code
 
     def close(self) -> None:

@@ -29,3 +29,20 @@ def test_a_concurrent_reader_sees_only_whole_versions(tmp_path):
         reader.join()
     assert seen <= set(versions), sorted(len(s) for s in seen - set(versions))
     assert [p.name for p in tmp_path.iterdir()] == ['pids.json']  # no temporary left behind
+
+
+def test_a_failed_write_names_the_file_and_leaves_no_temporary(tmp_path):
+    """A failed ``write`` (a full disk) carries no file name of its own; the error names ``path``, so the
+    runner's ``FAILED:`` line says which file it could not write."""
+    import errno
+
+    import pytest
+
+    from hadamard_contact_ros.files import WriteError
+    path = tmp_path / 'gone' / 'run.json'
+    with pytest.raises(WriteError) as e:
+        write_atomic(path, '{}\n')
+    assert e.value.errno == errno.ENOENT and e.value.filename == str(path)
+    assert str(e.value) == f'cannot write {path}: No such file or directory'
+    assert isinstance(e.value, OSError)  # the experiments' one-line FAILED contract catches OSError
+    assert list(tmp_path.iterdir()) == []

@@ -42,6 +42,19 @@ def test_wait_for_line_does_not_take_the_command_line_for_the_node_s_output(tmp_
         sup.wait_for_line('node', 'recording', timeout=60.0)
 
 
+def test_a_stop_whose_bookkeeping_cannot_be_written_still_stops_and_does_not_raise(tmp_path, capsys):
+    """``stop`` runs in the run's ``finally``; a full disk at its ``exits.json`` must not replace the run's
+    own failure (the recorder's full disk): one warning line naming the file, and the exit codes."""
+    import shutil
+    sup = Supervisor(tmp_path / 'logs', {})
+    sup.start('node', [sys.executable, '-c', CHILD])
+    sup.wait_for_line('node', 'handler installed', timeout=60.0)
+    shutil.rmtree(tmp_path / 'logs')  # the log stays open in the child; exits.json cannot be written
+    assert sup.stop(['node'], grace=20.0) == {'node': 7}
+    err = capsys.readouterr().err
+    assert f'warning: cannot write {tmp_path / "logs" / "exits.json"}: No such file or directory' in err, err
+
+
 HOST = """
 import sys, threading, time
 from pathlib import Path
