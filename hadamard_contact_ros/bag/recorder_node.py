@@ -39,7 +39,7 @@ from hadamard_contact_ros.bag.writer import BagWriter, Connection
 from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.spec import param
 from hadamard_contact_ros.ros.params import DeclaredParams
-from hadamard_contact_ros.ros.realtime import RECHECK_S, demotion_note, realtime_priority
+from hadamard_contact_ros.ros.realtime import demote_and_log, keep_demoting
 from hadamard_contact_ros.ros.runtime import StartupError, main_of
 from hadamard_contact_ros.ros.sweep import sweep
 
@@ -173,7 +173,7 @@ class BagRecorder(Node):
             refused = set_nice(p.nice)
             if refused:
                 self.get_logger().warning(f'{refused}; recording at nice {os.getpriority(os.PRIO_PROCESS, 0)}')
-        self._demote()  # under SCHED_FIFO: Fast DDS's writer threads as normal ones
+        demote_and_log(self)  # under SCHED_FIFO: Fast DDS's writer threads as normal ones
         name = p.bag_name or datetime.now().strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
         self.path = Path(p.output_dir) / name
         try:
@@ -205,16 +205,10 @@ class BagRecorder(Node):
         self.create_timer(p.discovery_period, self._discover, clock=steady)
         self.create_timer(p.flush_period, self._flush, clock=steady)
         self.create_timer(0.05, self._sweep, clock=steady)
-        if realtime_priority():  # (threads Fast DDS starts later, too)
-            self.create_timer(RECHECK_S, self._demote, clock=steady)
+        keep_demoting(self)  # (threads Fast DDS starts later, too)
         self._discover()
 
     # -- discovery ---------------------------------------------------------------------------------------
-    def _demote(self) -> None:
-        note = demotion_note()
-        if note:
-            self.get_logger().info(note)
-
     def _discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
             if name in self._subs or name in self._skipped or not self.filter(name):

@@ -18,11 +18,10 @@ from typing import Any, TypeGuard
 
 from lifecycle_msgs.msg import State
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
 from hadamard_contact_ros.params.errors import ParameterError
-from hadamard_contact_ros.ros.realtime import RECHECK_S, demotion_note, realtime_priority
+from hadamard_contact_ros.ros.realtime import demote_and_log, keep_demoting
 from hadamard_contact_ros.ros.throttle import ThrottledLog
 
 AUTOSTART = 'autostart'
@@ -52,8 +51,7 @@ class ManagedNode(LifecycleNode):
         self.configure_error = ''
         """The one-line reason of the last failed configure ('' if none)."""
         self.rejects = ThrottledLog(self.get_logger())
-        if realtime_priority():  # (threads Fast DDS starts later, too)
-            self.create_timer(RECHECK_S, self._demote_dds_threads, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        keep_demoting(self)  # (threads Fast DDS starts later, too)
 
     # -- to be provided by subclasses -------------------------------------------------------------
     def configure(self) -> None:
@@ -136,7 +134,7 @@ class ManagedNode(LifecycleNode):
                 self.get_logger().error(f'configure failed: {failure}')
             self._release_all()
             return TransitionCallbackReturn.FAILURE
-        self._demote_dds_threads()
+        demote_and_log(self)  # Fast DDS's writer threads (made with the publishers), under SCHED_FIFO
         unknown = self.unknown_overrides() if self.warn_unknown_parameters else []
         if unknown:
             self.get_logger().warning(f'unknown parameter(s) ignored: {", ".join(unknown)} (given by -p or a '
@@ -163,16 +161,9 @@ class ManagedNode(LifecycleNode):
             self.active = False
             super().on_deactivate(state)
             return TransitionCallbackReturn.FAILURE
-        self._demote_dds_threads()
+        demote_and_log(self)  # Fast DDS's writer threads (made with the publishers), under SCHED_FIFO
         self.get_logger().info('active')
         return TransitionCallbackReturn.SUCCESS
-
-    def _demote_dds_threads(self) -> None:
-        """In a real-time process, Fast DDS's writer threads (made with the publishers) go back to normal
-        scheduling (:mod:`.realtime`)."""
-        note = demotion_note()
-        if note:
-            self.get_logger().info(note)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.active = False

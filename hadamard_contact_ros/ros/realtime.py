@@ -15,6 +15,9 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
+
+from rclpy.clock import Clock, ClockType
 
 HELPER_PREFIXES = ('dds.asyn',)
 """Threads (by ``comm`` name) that run under normal scheduling in a real-time process."""
@@ -59,6 +62,21 @@ def demotion_note() -> str | None:
     if not demoted:
         return None
     return f'SCHED_FIFO {realtime_priority()}; normal scheduling for {", ".join(sorted(set(demoted)))}'
+
+
+def demote_and_log(node: Any) -> None:
+    """:func:`demotion_note` into ``node``'s log (nothing under normal scheduling)."""
+    note = demotion_note()
+    if note:
+        node.get_logger().info(note)
+
+
+def keep_demoting(node: Any) -> Any:
+    """In a real-time process, a steady-clock timer of ``node`` that runs :func:`demote_and_log` every
+    :data:`RECHECK_S` (the timer; None under normal scheduling, where there is nothing to demote)."""
+    if not realtime_priority():
+        return None
+    return node.create_timer(RECHECK_S, lambda: demote_and_log(node), clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 def above_the_rest() -> int:
