@@ -11,18 +11,29 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import secrets
 import signal
 import subprocess
+import sys
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
+REPO = Path(__file__).resolve().parents[1]
+RUNNER = 'hadamard_contact_ros.experiment.bilateral'
+"""The runner a side runs (``experiments/bilateral.sh``)."""
 SUBNET = ('10.213.0.1/30', '10.213.0.2/30')
 """The pair's addresses; they exist only inside the test's own namespaces."""
 
 
 class NetnsRefused(RuntimeError):
     """``ip netns add`` is not allowed here (no root, no CAP_SYS_ADMIN, no netns support)."""
+
+
+def side_env() -> dict[str, str]:
+    """A side's environment: this one, DDS over UDP only (the link between the hosts, no shared memory)."""
+    return dict(os.environ, FASTDDS_BUILTIN_TRANSPORTS='UDPv4', PYTHONUNBUFFERED='1')
 
 
 def ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -45,6 +56,16 @@ class TwoHosts:
         p = subprocess.Popen(['ip', 'netns', 'exec', ns, *argv], **popen)
         self.procs.append(p)
         return p
+
+    def start_side(self, side: str, domain: int, out: Path, *args: str, **popen) -> subprocess.Popen:
+        """``experiments/bilateral.sh --side SIDE`` (the runner's module) on that side's host, in ROS domain
+        ``domain`` with subnet discovery over UDP only (:func:`side_env`), writing to ``out/SIDE``; ``args``
+        go to the runner, ``popen`` to :class:`subprocess.Popen` (default: stdout and stderr piped, text)."""
+        ns = self.master_ns if side == 'master' else self.slave_ns
+        argv = [sys.executable, '-m', RUNNER, '--side', side, '--domain-id', str(domain), '--discovery', 'subnet',
+                '--peer-timeout', '120', '--out', str(out / side), *args]
+        popen = {'stdout': subprocess.PIPE, 'stderr': subprocess.PIPE, 'text': True, **popen}
+        return self.spawn(ns, argv, cwd=REPO, env=side_env(), **popen)
 
     def bytes_sent(self, ns: str, ifname: str) -> int:
         """TX bytes of ``ifname`` in ``ns`` (``ip -s link``)."""
@@ -71,7 +92,8 @@ class TwoHosts:
 def make_two_hosts() -> TwoHosts:
     """Create the two namespaces and the link (see the module doc); raises :class:`NetnsRefused` when
     ``ip netns add`` is refused, ``CalledProcessError`` on any later step (after deleting what was made)."""
-    token = f'{os.getpid() % 100000}{secrets.token_hex(2)}'
+    sweep_dead()
+    token = f'{os.getpid()}x{secrets.token_hex(2)}'  # interfaces: 'hcm' + 7 digits + 5 <= 15 characters
     h = TwoHosts(f'hcr-m-{token}', f'hcr-s-{token}', f'hcm{token}', f'hcs{token}',
                  SUBNET[0].split('/')[0], SUBNET[1].split('/')[0])
     r = ip('netns', 'add', h.master_ns, check=False)
@@ -90,6 +112,31 @@ def make_two_hosts() -> TwoHosts:
         h.delete()
         raise
     return h
+
+
+OWN_NS = re.compile(r'hcr-[ms]-(\d+)x[0-9a-f]{4}')
+"""The namespaces :func:`make_two_hosts` names: ``hcr-m-<creator pid>x<hex>``, ``hcr-s-...``."""
+
+
+def sweep_dead() -> list[str]:
+    """Delete the namespaces :func:`make_two_hosts` made for a process that is gone (a test killed before
+    its clean-up) and that nothing runs in; their names. A live creator's namespaces are left alone."""
+    listed = ip('netns', 'list', check=False).stdout.split()
+    gone = []
+    for ns in listed:
+        m = OWN_NS.fullmatch(ns)
+        if m is None or _pids_in(ns):
+            continue
+        try:
+            os.kill(int(m.group(1)), 0)
+            continue  # (a recycled pid keeps a stale pair until it ends)
+        except ProcessLookupError:
+            pass
+        except PermissionError:
+            continue
+        ip('netns', 'del', ns, check=False)
+        gone.append(ns)
+    return gone
 
 
 def _pids_in(ns: str) -> list[int]:

@@ -57,20 +57,6 @@ def domain():
         yield lease.domain_id
 
 
-def side_env() -> dict[str, str]:
-    env = dict(os.environ)
-    env['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
-
-
-def start_side(h: TwoHosts, side: str, domain: int, out: Path, *args: str) -> subprocess.Popen:
-    ns = h.master_ns if side == 'master' else h.slave_ns
-    argv = [sys.executable, '-m', RUNNER, '--side', side, '--domain-id', str(domain), '--discovery', 'subnet',
-            '--peer-timeout', '120', '--out', str(out / side), *args]
-    return h.spawn(ns, argv, cwd=REPO, env=side_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-
 def wait_loop_closed(out: Path, count: int, procs: dict[str, subprocess.Popen], timeout: float = 300.0) -> None:
     """Until the slave side's bag holds ``count`` states of each plant (its ``metadata.yaml``, re-written at
     every flush; a reliable reader takes them in order, so these are steps ``0..count-1``) and the master
@@ -97,8 +83,8 @@ def finish(procs: dict[str, subprocess.Popen], timeout: float = 600.0) -> dict[s
 
 def run_both(h: TwoHosts, domain: int, out: Path, *args: str) -> dict[str, tuple[int, str]]:
     """The slave side first (it waits for the master side), then the master side; both to their end."""
-    procs = {'slave': start_side(h, 'slave', domain, out, *args)}
-    procs['master'] = start_side(h, 'master', domain, out, *args)
+    procs = {'slave': h.start_side('slave', domain, out, *args)}
+    procs['master'] = h.start_side('master', domain, out, *args)
     return finish(procs)
 
 
@@ -261,8 +247,8 @@ def test_cutting_the_link_zeroes_the_master_and_fails_naming_the_link(hosts, dom
     cut_after = 500
     # 5 s: the cut lands mid-run even when one plant starts a second or two before the other.
     args = ('--timing', 'free_running', '--duration', '5')
-    procs = {'slave': start_side(hosts, 'slave', domain, tmp_path, *args)}
-    procs['master'] = start_side(hosts, 'master', domain, tmp_path, *args)
+    procs = {'slave': hosts.start_side('slave', domain, tmp_path, *args)}
+    procs['master'] = hosts.start_side('master', domain, tmp_path, *args)
     wait_loop_closed(tmp_path, cut_after + 1, procs)
     hosts.cut()
     assert not hosts.link_up(hosts.slave_ns, hosts.slave_if)
@@ -311,8 +297,8 @@ def test_cutting_the_link_in_lockstep_stalls_both_sides_naming_the_link(hosts, d
     # Paced to the wall clock, so that the run is still going when the bag holds the step.
     args = ('--duration', '3', '--real-time-factor', '1', '--set', 'master_plant.stall_timeout=5.0',
             '--set', 'slave_plant.stall_timeout=5.0')
-    procs = {'slave': start_side(hosts, 'slave', domain, tmp_path, *args)}
-    procs['master'] = start_side(hosts, 'master', domain, tmp_path, *args)
+    procs = {'slave': hosts.start_side('slave', domain, tmp_path, *args)}
+    procs['master'] = hosts.start_side('master', domain, tmp_path, *args)
     wait_loop_closed(tmp_path, cut_after + 1, procs)
     hosts.cut()
     done = finish(procs)
@@ -327,3 +313,19 @@ def test_cutting_the_link_in_lockstep_stalls_both_sides_naming_the_link(hosts, d
     assert master_steps == list(range(int(s[1]) + 1)) and cut_after <= int(s[1]) < 3000
     print(f'\ntwo hosts, lockstep, link cut once the bag held step {cut_after} of both plants: master stalled at '
           f'step {m[1]}, the bag holds the master state to step {s[1]}')
+
+
+def test_namespaces_of_a_dead_test_are_swept_and_a_live_one_s_are_kept(hosts):
+    """A test killed before its clean-up leaves its two namespaces; the next :func:`make_two_hosts` deletes
+    those of a creator that is gone and nothing runs in, never those of a live one (this test's own)."""
+    from netns_helpers import ip, sweep_dead
+    dead = subprocess.Popen([sys.executable, '-c', 'pass'])
+    dead.wait()
+    stale = f'hcr-m-{dead.pid}x0000'
+    ip('netns', 'add', stale)
+    try:
+        assert stale in sweep_dead()
+        assert stale not in ip('netns', 'list').stdout.split()
+        assert {hosts.master_ns, hosts.slave_ns} <= set(ip('netns', 'list').stdout.split())
+    finally:
+        ip('netns', 'del', stale, check=False)
