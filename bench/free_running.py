@@ -29,6 +29,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench import wakeup
 from bench.common import sigterm_raises
 
 PLANTS = ('master_plant', 'slave_plant')
@@ -36,16 +37,23 @@ TARGETS = {'stale_percent': 1.0, 'period_p99_ms': 1.5, 'period_max_ms': 10.0, 'l
 
 
 def graph_run(processes: str, timing: str, duration: float, sets: list[str], nice: int = 0,
-              realtime: int = 0) -> dict:
-    """One run of the bilateral graph with the recorder; the run summary (``run.json``)."""
+              realtime: int = 0, probe_wakeup: bool = True) -> dict:
+    """One run of the bilateral graph with the recorder; the run summary (``run.json``). Free-running with
+    ``probe_wakeup``, the machine's own wake-up lateness (:class:`bench.wakeup.Probe`) is measured beside
+    it, under ``wakeup``."""
     from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG
     from hadamard_contact_ros.experiment import bilateral as B
     out = Path(tempfile.mkdtemp(prefix=f'hcr-free-{processes}-'))
     every = [f'**.duration={duration!r}'] + [f'{n}.timing={timing}' for n in B.PLANTS + B.RESPONDERS]
+    probe = wakeup.Probe().start() if timing == 'free_running' and probe_wakeup else None
     try:
         s = B.run_graph(DEFAULT_CONFIG, 'modal', every + list(sets), out / 'run', 'mcap', processes, 'events',
                         timeout=duration * 5 + 120, nice=nice, realtime=realtime)
+        if probe is not None:
+            s['wakeup'] = probe.result()
     finally:
+        if probe is not None:
+            probe.stop()
         shutil.rmtree(out, ignore_errors=True)
     s['load_avg'] = os.getloadavg()[0]
     return s
@@ -62,7 +70,10 @@ def free_figures(s: dict) -> dict:
         lat = {k: {q: v.get(f'{q}_ms') for q in ('median', 'p99', 'max')} for k, v in t.get('latency', {}).items()}
         closed = t.get('loop_closed') or {'step': t['steps'], 'late_steps_before': t['late_steps']}
         after = t['steps'] - closed['step']
+        long = t.get('long_periods') or []
+        stalls = wakeup.coinciding(long, s['wakeup']) if s.get('wakeup') else None
         per[name] = {'steps': t['steps'], 'stale_percent': 100.0 * t['late_steps'] / max(1, t['steps']),
+                     'long_periods': len(long), 'long_periods_in_machine_stalls': stalls,
                      'loop_closed_at_step': closed['step'],
                      'stale_percent_after_start': 100.0 * (t['late_steps'] - closed['late_steps_before']) / max(1, after),
                      'period_ms': t['period_ms'], 'skipped_periods': t.get('skipped_periods'),
@@ -76,6 +87,10 @@ def free_figures(s: dict) -> dict:
             'period_max_ms': max(p['period_ms']['max'] for p in per.values()),
             'start_skew_ms': (max(ticks) - min(ticks)) / 1e6 if len(ticks) == len(per) else None,
             'latency_command_ms': per['master_plant']['latency_ms'].get('command'),
+            'wakeup_max_ms': (s.get('wakeup') or {}).get('max_ms'), 'wakeup_policy': (s.get('wakeup') or {}).get('policy'),
+            'long_periods': sum(p['long_periods'] for p in per.values()),
+            'long_periods_in_machine_stalls': (None if s.get('wakeup') is None else
+                                               sum(p['long_periods_in_machine_stalls'] for p in per.values())),
             'load_avg': s['load_avg']}
 
 
@@ -88,7 +103,28 @@ def free_line(mode: str, f: dict) -> str:
             f"period median {f['period_median_ms']:.3f} p99 {f['period_p99_ms']:.3f} max {f['period_max_ms']:.2f} ms; "
             f"skipped {sum(p['skipped_periods'] or 0 for p in f['plants'].values())}; master loop latency median "
             f"{num(lat.get('median'))} p99 {num(lat.get('p99'))} max {num(lat.get('max'))} ms; start skew "
-            f"{num(f['start_skew_ms'], '.2f')} ms (load {f['load_avg']:.1f})")
+            f"{num(f['start_skew_ms'], '.2f')} ms; {stalls(f)} (load {f['load_avg']:.1f})")
+
+
+def fmt(v: float | None) -> str:
+    return 'n/a' if v is None else f'{v:.2f}'
+
+
+def stall_total(fs: list[dict]) -> str:
+    """Over the rounds: the plants' periods longer than 4 Ts, and how many of them were in a stall of the
+    machine's own."""
+    n = sum(f['long_periods'] for f in fs)
+    m = [f['long_periods_in_machine_stalls'] for f in fs]
+    return f'periods > 4 Ts in all rounds: {n}' + ('' if None in m else f', {sum(m)} of them in a stall of the machine')
+
+
+def stalls(f: dict) -> str:
+    """The plants' periods longer than 4 Ts, how many of them the machine's own stalls explain, and the
+    largest wake-up lateness of a probe beside the run (:mod:`bench.wakeup`)."""
+    if f.get('wakeup_max_ms') is None:
+        return f"periods > 4 Ts: {f['long_periods']}"
+    return (f"periods > 4 Ts: {f['long_periods']}, {f['long_periods_in_machine_stalls']} of them in a stall of the "
+            f"machine's own (wake-up probe at {f['wakeup_policy']}: max {f['wakeup_max_ms']:.2f} ms)")
 
 
 def lockstep_round(processes: list[str], duration: float) -> dict:
@@ -125,12 +161,18 @@ def main(argv=None) -> int:
                     'autogroup nice (experiments/bilateral.sh --nice)')
     ap.add_argument('--realtime', default='0', help='comma-separated SCHED_FIFO priorities of the node '
                     'processes to compare, 0 = normal scheduling (experiments/bilateral.sh --realtime), e.g. 0,80')
+    ap.add_argument('--wakeup-probe', default='on', help="free-running runs: 'on' (the machine's own wake-up "
+                    "lateness measured beside each run, bench.wakeup), 'off', or 'on,off' to compare")
     ap.add_argument('--json', type=Path, default=None, help='write every figure to this file')
     a = ap.parse_args(argv)
     sigterm_raises()
+    probes = [x for x in a.wakeup_probe.split(',') if x]
+    if not probes or set(probes) - {'on', 'off'}:
+        ap.error("--wakeup-probe takes 'on', 'off' or 'on,off'")
     layouts = [m for m in a.processes.split(',') if m]
     prios = [int(x) for x in a.realtime.split(',') if x]
-    modes = [f'{m}@rt{p}' if p else m for p in prios for m in layouts]
+    modes = [(f'{m}@rt{p}' if p else m) + ('' if w == 'on' or len(probes) == 1 else '-probe-off')
+             for w in probes for p in prios for m in layouts]
     lock_modes = [m for m in a.lockstep_processes.split(',') if m]
     free: dict[str, list[dict]] = {m: [] for m in modes}
     lock: list[dict] = []
@@ -140,8 +182,10 @@ def main(argv=None) -> int:
         shift = r % len(modes) if modes else 0
         order = modes[shift:] + modes[:shift]  # a different mode first in each round
         for mode in order:
-            layout, _, prio = mode.partition('@rt')
-            f = free_figures(graph_run(layout, 'free_running', a.duration, a.set, a.nice, int(prio or 0)))
+            name, off, _ = mode.partition('-probe-off')
+            layout, _, prio = name.partition('@rt')
+            f = free_figures(graph_run(layout, 'free_running', a.duration, a.set, a.nice, int(prio or 0),
+                                       probe_wakeup=not off and probes != ['off']))
             free[mode].append(f)
             print(free_line(mode, f), flush=True)
         if a.lockstep_duration > 0:
@@ -154,14 +198,15 @@ def main(argv=None) -> int:
     summary: dict = {'free_running': {}, 'lockstep': {}, 'targets': TARGETS}
     for mode in modes:
         m = {k: medians(free[mode], (k,)) for k in ('stale_percent', 'stale_percent_after_start', 'period_median_ms', 'period_p99_ms',
-                                                     'period_max_ms', 'start_skew_ms')}
+                                                     'period_max_ms', 'start_skew_ms', 'wakeup_max_ms')}
         m.update({f'latency_{q}_ms': medians(free[mode], ('latency_command_ms', q)) for q in ('median', 'p99', 'max')})
         summary['free_running'][mode] = m
         print(f"  free-running {mode:13s}: stale {m['stale_percent']:.2f} % (target < 1; "
               f"{m['stale_percent_after_start']:.2f} % after the loop closed), period median "
               f"{m['period_median_ms']:.3f} p99 {m['period_p99_ms']:.3f} (<= 1.5) max {m['period_max_ms']:.2f} "
-              f"(<= 10) ms; master loop latency median {m['latency_median_ms']} p99 {m['latency_p99_ms']} max "
-              f"{m['latency_max_ms']} ms")
+              f"(<= 10) ms, the machine's own wake-up max {fmt(m['wakeup_max_ms'])} ms beside it; master loop "
+              f"latency median {m['latency_median_ms']} p99 {m['latency_p99_ms']} max {m['latency_max_ms']} ms; "
+              f"{stall_total(free[mode])}")
     if lock:
         floor = medians(lock, ('floor_round_trips_per_s',))
         summary['lockstep']['floor_round_trips_per_s'] = floor

@@ -27,38 +27,30 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench import wakeup
 from bench.common import sigterm_raises
-from bench.free_running import TARGETS, free_figures, graph_run
+from bench.free_running import TARGETS, free_figures, graph_run, stall_total, stalls
 
 REPO = Path(__file__).resolve().parents[1]
-RUNNER = 'hadamard_contact_ros.experiment.bilateral'
+sys.path.insert(0, str(REPO / 'test'))  # the two hosts of the tests (test/netns_helpers.py)
+import netns_helpers as nh  # noqa: E402
+
 PLANT_OF = {'master': 'master_plant', 'slave': 'slave_plant'}
-
-
-def _netns():
-    sys.path.insert(0, str(REPO / 'test'))
-    import netns_helpers
-    return netns_helpers
 
 
 def two_host_run(duration: float, realtime: int, processes: str) -> dict:
     """One free-running run across two fresh namespaces; ``free_figures`` of the two sides' timings."""
     from hadamard_contact_ros.experiment.domain import DomainLease
-    nh = _netns()
     out = Path(tempfile.mkdtemp(prefix='hcr-two-hosts-'))
-    env = dict(os.environ, FASTDDS_BUILTIN_TRANSPORTS='UDPv4', PYTHONUNBUFFERED='1')
     args = ['--timing', 'free_running', '--duration', repr(duration), '--allow-faults', '--processes', processes]
     args += ['--realtime', str(realtime)] if realtime else []
     hosts = nh.make_two_hosts()
+    probe = wakeup.Probe().start()
     try:
         with DomainLease() as lease:
-            procs = {}
-            for side in ('slave', 'master'):  # the slave side conducts the start and waits for the master's
-                ns = hosts.slave_ns if side == 'slave' else hosts.master_ns
-                argv = [sys.executable, '-m', RUNNER, '--side', side, '--domain-id', str(lease.domain_id),
-                        '--discovery', 'subnet', '--peer-timeout', '120', '--out', str(out / side), *args]
-                procs[side] = hosts.spawn(ns, argv, cwd=REPO, env=env, stdout=subprocess.PIPE,
-                                          stderr=subprocess.STDOUT, text=True)
+            # The slave side conducts the start and waits for the master's.
+            procs = {side: hosts.start_side(side, lease.domain_id, out, *args, stderr=subprocess.STDOUT)
+                     for side in ('slave', 'master')}
             for side, p in procs.items():
                 text, _ = p.communicate(timeout=duration * 5 + 300)
                 if p.returncode != 0:
@@ -67,8 +59,10 @@ def two_host_run(duration: float, realtime: int, processes: str) -> dict:
         for side, plant in PLANT_OF.items():
             timing = json.loads((out / side / 'run.json').read_text())['loop_timing']
             plants[plant] = timing['plants'][plant] if 'plants' in timing else timing
-        return free_figures({'loop_timing': {'plants': plants}, 'load_avg': os.getloadavg()[0]})
+        return free_figures({'loop_timing': {'plants': plants}, 'load_avg': os.getloadavg()[0],
+                             'wakeup': probe.result()})
     finally:
+        probe.stop()
         hosts.delete()
         shutil.rmtree(out, ignore_errors=True)
 
@@ -79,7 +73,7 @@ def line(mode: str, f: dict) -> str:
             f"slave {f['plants']['slave_plant']['stale_percent']:.2f}); period median {f['period_median_ms']:.3f} "
             f"p99 {f['period_p99_ms']:.3f} max {f['period_max_ms']:.2f} ms; master loop latency median "
             f"{lat.get('median', float('nan')):.3f} p99 {lat.get('p99', float('nan')):.3f} max "
-            f"{lat.get('max', float('nan')):.2f} ms (load {f['load_avg']:.1f})")
+            f"{lat.get('max', float('nan')):.2f} ms; {stalls(f)} (load {f['load_avg']:.1f})")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -103,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         for mode in order:
             try:
                 f = modes[mode]()
-            except _netns().NetnsRefused as e:
+            except nh.NetnsRefused as e:
                 print(f'two_hosts: {e} (run as root)', file=sys.stderr)
                 return 2
             except RuntimeError as e:
@@ -116,11 +110,13 @@ def main(argv: list[str] | None = None) -> int:
     summary = {}
     for mode, fs in runs.items():
         med = {k: statistics.median(f[k] for f in fs) for k in ('stale_percent', 'period_p99_ms', 'period_max_ms')}
-        summary[mode] = med
         held = all(med[k] <= TARGETS[k] if k != 'stale_percent' else med[k] < TARGETS[k] for k in med)
+        med['wakeup_max_ms'] = statistics.median(f['wakeup_max_ms'] for f in fs)
+        summary[mode] = med
         print(f"  {mode:9s}: stale {med['stale_percent']:.2f} % (target < {TARGETS['stale_percent']:g}), p99 "
               f"{med['period_p99_ms']:.3f} ms (<= {TARGETS['period_p99_ms']:g}), max {med['period_max_ms']:.2f} ms "
-              f"(<= {TARGETS['period_max_ms']:g}): {'held' if held else 'NOT held'}")
+              f"(<= {TARGETS['period_max_ms']:g}): {'held' if held else 'NOT held'}; the machine's own wake-up "
+              f"max beside it {med['wakeup_max_ms']:.2f} ms; {stall_total(fs)}")
     if a.json:
         a.json.write_text(json.dumps({'summary': summary, 'runs': runs}, indent=1) + '\n')
     return 0
