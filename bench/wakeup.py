@@ -38,9 +38,9 @@ PRIORITY = 99
 TOGETHER_S = 0.005
 
 
-def probe(cpu: int, duration: float, priority: int) -> dict[str, Any]:
-    """Sleep to a 1 ms grid on ``cpu`` for ``duration`` s (0: until SIGINT); the lateness figures (see the
-    module doc)."""
+def probe(cpu: int, duration: float, priority: int, stop: list[int] | None = None) -> dict[str, Any]:
+    """Sleep to a 1 ms grid on ``cpu`` for ``duration`` s (0: until ``stop`` is not empty); the lateness
+    figures (see the module doc)."""
     os.sched_setaffinity(0, {cpu})
     policy = 'normal'
     if priority:
@@ -55,13 +55,11 @@ def probe(cpu: int, duration: float, priority: int) -> dict[str, Any]:
     worst, wakeups = 0, 0
     over = [0, 0]
     late: list[tuple[float, float]] = []
-    while end is None or due < end:
+    stop = [] if stop is None else stop
+    while (end is None or due < end) and not stop:
         gap = due - clock()
-        try:
-            if gap > 0:
-                time.sleep(gap / 1e9)
-        except KeyboardInterrupt:
-            break
+        if gap > 0:
+            time.sleep(gap / 1e9)
         now = clock()
         lat = now - due
         wakeups += 1
@@ -79,7 +77,7 @@ def probe(cpu: int, duration: float, priority: int) -> dict[str, Any]:
 
 class Probe:
     """:func:`probe` on every CPU in child processes, from :meth:`start` for ``duration`` s (0: until
-    :meth:`result`); :meth:`result` ends them (SIGINT) and gives :func:`summarize` of their figures."""
+    :meth:`result`); :meth:`result` ends them (SIGTERM) and gives :func:`summarize` of their figures."""
 
     def __init__(self, duration: float = 0.0, priority: int = PRIORITY) -> None:
         self.duration, self.priority = duration, priority
@@ -90,17 +88,26 @@ class Probe:
             self.procs.append(subprocess.Popen(
                 [sys.executable, '-m', 'bench.wakeup', '--child', str(cpu), '--duration', repr(self.duration),
                  '--priority', str(self.priority)], stdout=subprocess.PIPE, text=True))
+        for p in self.procs:  # each has its SIGTERM handler once it says so
+            assert p.stdout is not None
+            if p.stdout.readline().strip() != 'ready':
+                self.stop()
+                raise RuntimeError(f'the wake-up probe did not start (exit {p.wait()})')
         return self
 
     def result(self, timeout: float = 120.0) -> dict[str, Any]:
         cpus = []
         if not self.duration:
             for p in self.procs:
-                p.send_signal(signal.SIGINT)
+                p.terminate()
         for p in self.procs:
-            out, _ = p.communicate(timeout=self.duration + timeout)
+            try:
+                out, _ = p.communicate(timeout=self.duration + timeout)
+            except subprocess.TimeoutExpired:
+                self.stop()
+                raise RuntimeError(f'the wake-up probe did not end within {timeout:g} s of its stop') from None
             if p.returncode != 0:
-                raise RuntimeError(f'wake-up probe exited {p.returncode}')
+                raise RuntimeError(f'the wake-up probe exited {p.returncode}')
             cpus.append(json.loads(out))
         return summarize(cpus)
 
@@ -146,7 +153,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--child', type=int, default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child is not None:
-        print(json.dumps(probe(a.child, a.duration, a.priority)))
+        stop: list[int] = []
+        # SIGTERM ends it (SIGINT may be ignored: a child of a background job without job control inherits that).
+        signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+        print('ready', flush=True)
+        print(json.dumps(probe(a.child, a.duration, a.priority, stop)))
         return 0
     s = Probe(a.duration, a.priority).start().result()
     for c in s['cpus']:

@@ -45,3 +45,17 @@ def test_a_plant_period_coincides_with_a_probe_stall_only_where_the_intervals_ov
     s = wakeup.summarize([_cpu(0, [(10.005, 5.0)])])
     assert wakeup.coinciding([[10.004, 6.0]], s) == 1
     assert wakeup.coinciding([[9.999, 4.0], [10.020, 10.0]], s) == 0
+
+
+def test_a_probe_ends_when_asked_even_where_sigint_is_ignored():
+    """A benchmark started as a background job of a script ignores SIGINT, and so do its children: the
+    probe processes end on SIGTERM, and :meth:`Probe.result` has a figure of every CPU."""
+    import signal
+
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        p = wakeup.Probe(priority=0).start()
+    finally:
+        signal.signal(signal.SIGINT, before)
+    r = p.result(timeout=60.0)
+    assert [c['cpu'] for c in r['cpus']] == sorted(os.sched_getaffinity(0)) and r['policy'] == 'normal'
