@@ -88,6 +88,8 @@ def free_figures(s: dict) -> dict:
             'start_skew_ms': (max(ticks) - min(ticks)) / 1e6 if len(ticks) == len(per) else None,
             'latency_command_ms': per['master_plant']['latency_ms'].get('command'),
             'wakeup_max_ms': (s.get('wakeup') or {}).get('max_ms'), 'wakeup_policy': (s.get('wakeup') or {}).get('policy'),
+            'wakeup_over_1ms': (None if s.get('wakeup') is None else
+                                sum(c['over_1ms'] for c in s['wakeup']['cpus'])),
             'long_periods': sum(p['long_periods'] for p in per.values()),
             'long_periods_in_machine_stalls': (None if s.get('wakeup') is None else
                                                sum(p['long_periods_in_machine_stalls'] for p in per.values())),
@@ -124,7 +126,8 @@ def stalls(f: dict) -> str:
     if f.get('wakeup_max_ms') is None:
         return f"periods > 4 Ts: {f['long_periods']}"
     return (f"periods > 4 Ts: {f['long_periods']}, {f['long_periods_in_machine_stalls']} of them in a stall of the "
-            f"machine's own (wake-up probe at {f['wakeup_policy']}: max {f['wakeup_max_ms']:.2f} ms)")
+            f"machine's own (wake-up probe at {f['wakeup_policy']}: max {f['wakeup_max_ms']:.2f} ms, "
+            f"{f['wakeup_over_1ms']} wake-ups > 1 ms late)")
 
 
 def lockstep_round(processes: list[str], duration: float) -> dict:
