@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import faulthandler
 import os
 import re
 import signal
@@ -26,6 +27,7 @@ import tempfile
 import time
 import types
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import rclpy
 from rclpy.duration import Duration
@@ -45,9 +47,17 @@ NodeFactory = Callable[..., Node]
 ACK_TIMEOUT = 5.0
 """Seconds the publishers of a process may wait, all together, on the way out for their reliable samples to
 be acknowledged (the runner's grace is 20 s, ``experiment.runner.NODE_GRACE``). A sample a busy reader's
-shared-memory port dropped is repaired at the writer's next heartbeat (every 3 s in Fast DDS), so
-anything shorter can lose the tail of a run for a recorder that fell behind (measured: a recorder got 103 of
-601 states with a 1 s wait, all of them with this one)."""
+shared-memory port dropped is repaired at the writer's next heartbeat: every 100 ms with the package's
+profile (``fastdds_profiles.xml``), every 3 s by Fast DDS's default, with which a 1 s wait lost the tail of
+a run for a recorder that fell behind (measured: a recorder got 103 of 601 states)."""
+
+
+TEARDOWN_S = 10.0
+"""Seconds a node process may take to tear its nodes and the middleware down before it ends itself (exit 1).
+Fast DDS 2.14 can deadlock here: destroying the last participant waits, holding the GIL, for a discovery
+callback that waits for a lock the destroying thread holds (seen once in 81 x 5 graph tests, a bag_player
+at 100 % CPU for minutes). A Python timer cannot run then; faulthandler's watchdog is a C thread that
+needs no GIL. Its stack dump goes to ``<tmp>/hcr-teardown-<prog>-<pid>.txt``, which a clean exit removes."""
 
 
 ACK_POLL = 0.1
@@ -113,8 +123,9 @@ fails is seen at most 2 ms later."""
 
 
 def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 0.1,
-               latch: _SignalLatch | None = None, drain_timeout: float = 2.0) -> int:
-    """Spin until every node that can finish is done, or until shutdown. Returns the exit code."""
+               latch: _SignalLatch | None = None, drain_timeout: float = 2.0, prog: str | None = None) -> int:
+    """Spin until every node that can finish is done, or until shutdown. Returns the exit code. With
+    ``prog`` (a node process's own main), the teardown after the acknowledgements has :data:`TEARDOWN_S`."""
     executor = make_executor(executor_kind)
     for n in nodes:
         executor.add_node(n)
@@ -147,6 +158,8 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
                   lambda: latch is not None and latch.count >= 2)
     if latch is not None:
         latch.restore()  # only now: a second signal while acknowledging only cuts the wait short
+    if prog is not None:
+        teardown_deadline.arm(prog)
     try:
         executor.shutdown(timeout_sec=1.0)
     except Exception:  # noqa: BLE001
@@ -158,6 +171,34 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
         n.destroy_node()
     rclpy.try_shutdown()
     return code
+
+
+class _TeardownDeadline:
+    """:data:`TEARDOWN_S` from :meth:`arm` on, the process ends with exit 1 unless :meth:`disarm` comes first."""
+
+    def __init__(self) -> None:
+        self.path: str | None = None
+        self._fh: Any = None
+
+    def arm(self, prog: str) -> None:
+        self.disarm()
+        self.path = os.path.join(tempfile.gettempdir(), f'hcr-teardown-{prog}-{os.getpid()}.txt')
+        self._fh = open(self.path, 'w')  # noqa: SIM115 - held open for the watchdog's dump
+        faulthandler.dump_traceback_later(TEARDOWN_S, exit=True, file=self._fh)
+
+    def disarm(self) -> None:
+        if self._fh is None:
+            return
+        faulthandler.cancel_dump_traceback_later()
+        self._fh.close()
+        with contextlib.suppress(OSError):
+            os.unlink(self.path or '')
+        self._fh = self.path = None
+
+
+teardown_deadline = _TeardownDeadline()
+"""The process's one teardown deadline (armed by :func:`run` on its way out, and by the entry points again
+before the interpreter's own exit)."""
 
 
 def wait_for_acks(publishers: Sequence, timeout: float, cancelled: Callable[[], bool] = lambda: False) -> None:
@@ -245,6 +286,15 @@ def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, pro
         sys.stderr.flush()
     nodes: list[Node] = []
     try:
+        return _make_and_spin(factories, opts, extra, latch, prog, nodes)
+    finally:
+        teardown_deadline.disarm()
+
+
+def _make_and_spin(factories: Sequence[NodeFactory], opts: argparse.Namespace,
+                   extra: Callable[[argparse.ArgumentParser], None] | None, latch: _SignalLatch | None, prog: str,
+                   nodes: list[Node]) -> int:
+    try:
         for f in factories:
             nodes.append(f(opts) if extra is not None else f())
         for n in nodes:
@@ -261,13 +311,14 @@ def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, pro
         else:
             print(f'{prog}: {e}', file=sys.stderr)
             code = e.exit_code
+        teardown_deadline.arm(prog)  # (a node half made is freed with this exception, at the block's end)
         for n in nodes:
             n.destroy_node()
         if latch is not None:
             latch.restore()
         rclpy.try_shutdown()
         return code
-    return spin_nodes(nodes, opts.executor, latch=latch)
+    return spin_nodes(nodes, opts.executor, latch=latch, prog=prog)
 
 
 def main_of(factory: NodeFactory, extra: Callable[[argparse.ArgumentParser], None] | None = None,
@@ -276,5 +327,7 @@ def main_of(factory: NodeFactory, extra: Callable[[argparse.ArgumentParser], Non
     ``prog`` names the program in messages, also when run as ``python -m``; ``params``, what the node
     declares, is listed by ``--help``)."""
     def main() -> None:
-        sys.exit(run([factory], prog=prog, extra=extra, drain_on_signal=drain_on_signal, params=params))
+        code = run([factory], prog=prog, extra=extra, drain_on_signal=drain_on_signal, params=params)
+        teardown_deadline.arm(prog or 'node')  # the interpreter's exit frees what is left
+        sys.exit(code)
     return main
