@@ -207,11 +207,12 @@ def end(sup: Supervisor) -> None:
     sup.close()
 
 
-NODE_GRACE = 20.0
+NODE_GRACE = 45.0
 """Seconds an answering node has after SIGINT before SIGKILL. Its own way out takes up to the drain (2 s),
-the acknowledgements (:data:`hadamard_contact_ros.ros.runtime.ACK_TIMEOUT`, 5 s) and the executor's
-shutdown (1 s), and then the middleware's teardown: with a 10 s grace, on a machine whose two cores were
-busy, an environment node that had said ``inactive`` was killed before it exited."""
+the acknowledgements (:data:`hadamard_contact_ros.ros.runtime.ACK_TIMEOUT`, 5 s) and then the teardown,
+which ends itself after :data:`hadamard_contact_ros.ros.runtime.TEARDOWN_S` (30 s). The teardown is
+normally well under a second, but with both cores busy and a dead recorder's participant being dropped
+meanwhile, an environment node took more than 15 s of it and was killed at a 20 s grace."""
 
 
 def stop_graph(sup: Supervisor, finishing: Sequence[str]) -> tuple[dict[str, int], dict[str, int]]:

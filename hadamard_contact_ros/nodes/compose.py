@@ -68,7 +68,7 @@ def main(argv: Sequence[str] | None = None, default: tuple[str, ...] | None = No
     options(pre, required=False)  # the full parser (in run) gives --help and the usage errors
     known, _ = pre.parse_known_args(list(remove_ros_args(argv))[1:])
     code = run([factory(n) for n in known.nodes or ()], argv=argv, prog=prog, extra=options)
-    teardown_deadline.arm(prog)  # the interpreter's exit frees what is left
+    teardown_deadline.arm()  # what is left of it: the interpreter's exit frees the rest
     sys.exit(code)
 
 

@@ -27,7 +27,6 @@ import tempfile
 import time
 import types
 from collections.abc import Callable, Sequence
-from typing import Any
 
 import rclpy
 from rclpy.duration import Duration
@@ -46,18 +45,20 @@ NodeFactory = Callable[..., Node]
 
 ACK_TIMEOUT = 5.0
 """Seconds the publishers of a process may wait, all together, on the way out for their reliable samples to
-be acknowledged (the runner's grace is 20 s, ``experiment.runner.NODE_GRACE``). A sample a busy reader's
+be acknowledged (the runner's grace is 45 s, ``experiment.runner.NODE_GRACE``). A sample a busy reader's
 shared-memory port dropped is repaired at the writer's next heartbeat: every 100 ms with the package's
 profile (``fastdds_profiles.xml``), every 3 s by Fast DDS's default, with which a 1 s wait lost the tail of
 a run for a recorder that fell behind (measured: a recorder got 103 of 601 states)."""
 
 
-TEARDOWN_S = 10.0
-"""Seconds a node process may take to tear its nodes and the middleware down before it ends itself (exit 1).
-Fast DDS 2.14 can deadlock here: destroying the last participant waits, holding the GIL, for a discovery
-callback that waits for a lock the destroying thread holds (seen once in 81 x 5 graph tests, a bag_player
-at 100 % CPU for minutes). A Python timer cannot run then; faulthandler's watchdog is a C thread that
-needs no GIL. Its stack dump goes to ``<tmp>/hcr-teardown-<prog>-<pid>.txt``, which a clean exit removes."""
+TEARDOWN_S = 30.0
+"""Seconds a node process may take, from the end of its acknowledgements, to tear its nodes and the
+middleware down and exit; then it ends itself with exit 1 and a stack dump on stderr (``Timeout ...``).
+Fast DDS 2.14 can deadlock there: destroying the last participant waits, holding Python's GIL, for a
+discovery callback that waits for a lock the destroying thread holds (a bag_player spun at 100 % CPU for
+minutes so). A Python timer cannot run then; faulthandler's watchdog is a C thread that needs no GIL. With
+the drain (2 s), :data:`ACK_TIMEOUT` and this, a node process ends within the runner's grace
+(``experiment.runner.NODE_GRACE``) by itself."""
 
 
 ACK_POLL = 0.1
@@ -159,7 +160,7 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
     if latch is not None:
         latch.restore()  # only now: a second signal while acknowledging only cuts the wait short
     if prog is not None:
-        teardown_deadline.arm(prog)
+        teardown_deadline.arm()
     try:
         executor.shutdown(timeout_sec=1.0)
     except Exception:  # noqa: BLE001
@@ -174,31 +175,25 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
 
 
 class _TeardownDeadline:
-    """:data:`TEARDOWN_S` from :meth:`arm` on, the process ends with exit 1 unless :meth:`disarm` comes first."""
+    """From the first :meth:`arm` on, :data:`TEARDOWN_S` until the process ends itself (exit 1) unless
+    :meth:`disarm` comes first; arming again keeps the first deadline."""
 
     def __init__(self) -> None:
-        self.path: str | None = None
-        self._fh: Any = None
+        self.deadline: float | None = None
 
-    def arm(self, prog: str) -> None:
-        self.disarm()
-        self.path = os.path.join(tempfile.gettempdir(), f'hcr-teardown-{prog}-{os.getpid()}.txt')
-        self._fh = open(self.path, 'w')  # noqa: SIM115 - held open for the watchdog's dump
-        faulthandler.dump_traceback_later(TEARDOWN_S, exit=True, file=self._fh)
+    def arm(self) -> None:
+        if self.deadline is None:
+            self.deadline = time.monotonic() + TEARDOWN_S
+        faulthandler.dump_traceback_later(max(self.deadline - time.monotonic(), 0.001), exit=True)
 
     def disarm(self) -> None:
-        if self._fh is None:
-            return
         faulthandler.cancel_dump_traceback_later()
-        self._fh.close()
-        with contextlib.suppress(OSError):
-            os.unlink(self.path or '')
-        self._fh = self.path = None
+        self.deadline = None
 
 
 teardown_deadline = _TeardownDeadline()
-"""The process's one teardown deadline (armed by :func:`run` on its way out, and by the entry points again
-before the interpreter's own exit)."""
+"""The process's one teardown deadline (armed by :func:`spin_nodes` and :func:`run` on their way out, and
+by the entry points again, with what is left of it, before the interpreter's own exit)."""
 
 
 def wait_for_acks(publishers: Sequence, timeout: float, cancelled: Callable[[], bool] = lambda: False) -> None:
@@ -285,10 +280,7 @@ def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, pro
         sys.stderr.write(held.text)
         sys.stderr.flush()
     nodes: list[Node] = []
-    try:
-        return _make_and_spin(factories, opts, extra, latch, prog, nodes)
-    finally:
-        teardown_deadline.disarm()
+    return _make_and_spin(factories, opts, extra, latch, prog, nodes)
 
 
 def _make_and_spin(factories: Sequence[NodeFactory], opts: argparse.Namespace,
@@ -311,7 +303,7 @@ def _make_and_spin(factories: Sequence[NodeFactory], opts: argparse.Namespace,
         else:
             print(f'{prog}: {e}', file=sys.stderr)
             code = e.exit_code
-        teardown_deadline.arm(prog)  # (a node half made is freed with this exception, at the block's end)
+        teardown_deadline.arm()  # (a node half made is freed with this exception, at the block's end)
         for n in nodes:
             n.destroy_node()
         if latch is not None:
@@ -328,6 +320,6 @@ def main_of(factory: NodeFactory, extra: Callable[[argparse.ArgumentParser], Non
     declares, is listed by ``--help``)."""
     def main() -> None:
         code = run([factory], prog=prog, extra=extra, drain_on_signal=drain_on_signal, params=params)
-        teardown_deadline.arm(prog or 'node')  # the interpreter's exit frees what is left
+        teardown_deadline.arm()  # what is left of it: the interpreter's exit frees the rest
         sys.exit(code)
     return main
