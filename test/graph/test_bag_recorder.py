@@ -150,11 +150,12 @@ def test_existing_bag_is_refused_in_one_line(tmp_path: Path, domain: int) -> Non
 
 def test_sigint_mid_run_closes_a_complete_bag(tmp_path: Path, domain: int) -> None:
     rec = recorder(tmp_path, 'stopped', domain, "topics:=['/a']", "wait_for_topics:=['/a']")
-    pub = subprocess.Popen([PY, PUBLISHER, '--topics', '/a', '--count', '6000', '--rate', '2000'],
+    count = 600_000  # 300 s at 2000/s: the stop comes mid-run however slow the machine
+    pub = subprocess.Popen([PY, PUBLISHER, '--topics', '/a', '--count', str(count), '--rate', '2000'],
                            env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         rec.wait_line('recording ')
-        time.sleep(1.0)  # mid-run
+        _wait_recorded(tmp_path / 'stopped', '/a', 200, pub)  # mid-run: the bag has some, the publisher goes on
         code = rec.stop()
     finally:
         stop_gently(pub)
@@ -162,10 +163,26 @@ def test_sigint_mid_run_closes_a_complete_bag(tmp_path: Path, domain: int) -> No
     final = rec.lines[-1]
     assert final.startswith('recorded ') and final.endswith('(lost 0)'), final
     got = indices(tmp_path / 'stopped')['/a']
-    assert got == list(range(len(got))) and 0 < len(got) < 6000
+    assert got == list(range(len(got))) and 200 <= len(got) < count
     assert final.startswith(f'recorded {len(got)} messages on 1 topics')
     meta = yaml.safe_load((tmp_path / 'stopped' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['message_count'] == len(got)  # closed: metadata.yaml matches the data
+
+
+def _wait_recorded(bag: Path, topic: str, n: int, pub: subprocess.Popen, timeout: float = 300.0) -> None:
+    """Until the bag being recorded holds ``n`` messages of ``topic`` (its ``metadata.yaml``, re-written at
+    every flush); ``timeout`` is a guard for a loaded machine, and the publisher must still be running."""
+    end = time.monotonic() + timeout
+    while True:
+        assert pub.poll() is None, 'the publisher ended before the stop'
+        try:
+            t = bag_info(bag).topics.get(topic)
+        except Exception:  # noqa: BLE001 - a read that meets a flush in progress
+            t = None
+        if t is not None and t.message_count >= n:
+            return
+        assert time.monotonic() < end, f'fewer than {n} messages of {topic} in {bag} after {timeout:g} s'
+        time.sleep(0.05)
 
 
 def test_clock_time_from_cdr_in_both_byte_orders() -> None:
