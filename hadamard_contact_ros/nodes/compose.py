@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
-from hadamard_contact_ros.ros.runtime import run, teardown_deadline
+from hadamard_contact_ros.ros.runtime import run
 
 NODES: dict[str, tuple[str, str, tuple[str, ...]]] = {
     'master_plant': ('hadamard_contact_ros.sim_nodes.plant_node', 'PlantNode', ('master',)),
@@ -67,9 +67,7 @@ def main(argv: Sequence[str] | None = None, default: tuple[str, ...] | None = No
     pre = argparse.ArgumentParser(prog=prog, add_help=False)
     options(pre, required=False)  # the full parser (in run) gives --help and the usage errors
     known, _ = pre.parse_known_args(list(remove_ros_args(argv))[1:])
-    code = run([factory(n) for n in known.nodes or ()], argv=argv, prog=prog, extra=options)
-    teardown_deadline.arm()  # what is left of it: the interpreter's exit frees the rest
-    sys.exit(code)
+    sys.exit(run([factory(n) for n in known.nodes or ()], argv=argv, prog=prog, extra=options))
 
 
 def main_bilateral() -> None:

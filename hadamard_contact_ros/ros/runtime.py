@@ -124,9 +124,9 @@ fails is seen at most 2 ms later."""
 
 
 def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 0.1,
-               latch: _SignalLatch | None = None, drain_timeout: float = 2.0, prog: str | None = None) -> int:
+               latch: _SignalLatch | None = None, drain_timeout: float = 2.0, deadline: bool = False) -> int:
     """Spin until every node that can finish is done, or until shutdown. Returns the exit code. With
-    ``prog`` (a node process's own main), the teardown after the acknowledgements has :data:`TEARDOWN_S`."""
+    ``deadline`` (a node process's own main), the teardown after the acknowledgements has :data:`TEARDOWN_S`."""
     executor = make_executor(executor_kind)
     for n in nodes:
         executor.add_node(n)
@@ -159,7 +159,7 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
                   lambda: latch is not None and latch.count >= 2)
     if latch is not None:
         latch.restore()  # only now: a second signal while acknowledging only cuts the wait short
-    if prog is not None:
+    if deadline:
         teardown_deadline.arm()
     try:
         executor.shutdown(timeout_sec=1.0)
@@ -192,8 +192,8 @@ class _TeardownDeadline:
 
 
 teardown_deadline = _TeardownDeadline()
-"""The process's one teardown deadline (armed by :func:`spin_nodes` and :func:`run` on their way out, and
-by the entry points again, with what is left of it, before the interpreter's own exit)."""
+"""The process's one teardown deadline, armed by :func:`run` on its way out (and in :func:`spin_nodes`);
+it stays armed through the interpreter's own exit, which frees what is left."""
 
 
 def wait_for_acks(publishers: Sequence, timeout: float, cancelled: Callable[[], bool] = lambda: False) -> None:
@@ -280,12 +280,6 @@ def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, pro
         sys.stderr.write(held.text)
         sys.stderr.flush()
     nodes: list[Node] = []
-    return _make_and_spin(factories, opts, extra, latch, prog, nodes)
-
-
-def _make_and_spin(factories: Sequence[NodeFactory], opts: argparse.Namespace,
-                   extra: Callable[[argparse.ArgumentParser], None] | None, latch: _SignalLatch | None, prog: str,
-                   nodes: list[Node]) -> int:
     try:
         for f in factories:
             nodes.append(f(opts) if extra is not None else f())
@@ -310,7 +304,7 @@ def _make_and_spin(factories: Sequence[NodeFactory], opts: argparse.Namespace,
             latch.restore()
         rclpy.try_shutdown()
         return code
-    return spin_nodes(nodes, opts.executor, latch=latch, prog=prog)
+    return spin_nodes(nodes, opts.executor, latch=latch, deadline=True)
 
 
 def main_of(factory: NodeFactory, extra: Callable[[argparse.ArgumentParser], None] | None = None,
@@ -319,7 +313,5 @@ def main_of(factory: NodeFactory, extra: Callable[[argparse.ArgumentParser], Non
     ``prog`` names the program in messages, also when run as ``python -m``; ``params``, what the node
     declares, is listed by ``--help``)."""
     def main() -> None:
-        code = run([factory], prog=prog, extra=extra, drain_on_signal=drain_on_signal, params=params)
-        teardown_deadline.arm()  # what is left of it: the interpreter's exit frees the rest
-        sys.exit(code)
+        sys.exit(run([factory], prog=prog, extra=extra, drain_on_signal=drain_on_signal, params=params))
     return main
