@@ -50,17 +50,6 @@ LONG_PERIODS = 4
 MAX_LONG_PERIODS = 100
 """At most this many of the longest periods are listed."""
 
-
-def long_periods(step_ns: Any, limit_ms: float, most: int = MAX_LONG_PERIODS) -> list[list[float]]:
-    """The periods between the step instants ``step_ns`` (monotonic ns, an int64 array) longer than
-    ``limit_ms``: at most ``most`` of the longest, in time order, each as [its end on the monotonic clock
-    in s, its length in ms]. Where a stall was, to set beside what else the machine did then
-    (``bench.wakeup``)."""
-    import numpy as np
-    d = np.diff(step_ns).astype(np.float64) / 1e6
-    long = np.flatnonzero(d > limit_ms)
-    long = np.sort(long[np.argsort(d[long], kind='stable')[::-1][:most]])
-    return [[float(step_ns[i + 1]) / 1e9, float(d[i])] for i in long]
 START_SPIN = 0.004
 """The last seconds before ``start_time``, waited for by polling the clock rather than sleeping (the wake-up
 from a sleep comes up to a few ms late on a loaded machine)."""
@@ -89,6 +78,17 @@ class Input:
             msg = decode(data)
             return step_of(msg, ts_ns), parse(msg)
         return read
+
+
+def long_periods(step_ns: Any, periods_ms: Any, limit_ms: float, most: int = MAX_LONG_PERIODS) -> list[list[float]]:
+    """The periods ``periods_ms`` (``diff(step_ns)`` in ms, of the step instants ``step_ns``, monotonic ns)
+    longer than ``limit_ms``: at most ``most`` of the longest, in time order, each as [its end on the
+    monotonic clock in s, its length in ms]. Where a stall was, to set beside what else the machine did then
+    (``bench.wakeup``)."""
+    import numpy as np
+    long = np.flatnonzero(periods_ms > limit_ms)
+    long = np.sort(long[np.argsort(periods_ms[long], kind='stable')[::-1][:most]])
+    return [[float(step_ns[i + 1]) / 1e9, float(periods_ms[i])] for i in long]
 
 
 class SteppedPlantNode(ManagedNode):
@@ -392,12 +392,13 @@ class SteppedPlantNode(ManagedNode):
                                'first_step_wall': self._first_wall}
         if len(t) >= 2:
             import numpy as np
-            d = np.diff(np.frombuffer(t, dtype=np.int64)).astype(np.float64) / 1e6
+            ns = np.frombuffer(t, dtype=np.int64)
+            d = np.diff(ns).astype(np.float64) / 1e6
             wall = (t[-1] - t[0]) / 1e9
             out.update(wall_s=wall, steps_per_s=(len(t) - 1) / wall if wall > 0 else None,
                        period_ms={'median': float(np.median(d)), 'p99': float(np.percentile(d, 99)),
                                   'max': float(d.max()), 'min': float(d.min())})
-            out['long_periods'] = long_periods(np.frombuffer(t, dtype=np.int64), LONG_PERIODS * self.ts * 1e3)
+            out['long_periods'] = long_periods(ns, d, LONG_PERIODS * self.ts * 1e3)
         if self.ticker is not None:
             out.update(self.ticker.summary(), latency={n: s.summary() for n, s in self.latency.items()},
                        loop_closed=self.loop_closed)

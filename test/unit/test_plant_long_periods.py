@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from hadamard_contact_ros.ros.plant_base import long_periods
+from hadamard_contact_ros.ros.plant_base import long_periods as _long_periods
+
+
+def long_periods(t: np.ndarray, limit_ms: float, most: int = 100) -> list[list[float]]:
+    return _long_periods(t, np.diff(t).astype(np.float64) / 1e6, limit_ms, most)
 
 
 def test_the_long_periods_are_listed_at_their_end_in_time_order():
