@@ -9,6 +9,7 @@ import pytest
 from nodes_util import PY, Proc, recorder, ros_env
 
 from hadamard_contact_ros.bag import BagWriter, read_messages, serialize
+from hadamard_contact_ros.experiment.sides import recorded_count
 
 pytestmark = pytest.mark.graph  # real node processes over DDS
 
@@ -159,16 +160,6 @@ def _own_lines(err: list[str]) -> tuple[list[str], bool]:
     return err, False
 
 
-def recorded(path: Path, topic: str) -> int:
-    """Messages of ``topic`` in a bag being recorded; a read that meets a flush in progress counts 0."""
-    from hadamard_contact_ros.bag import BagError, bag_info
-    try:
-        t = bag_info(path).topics.get(topic)
-    except BagError:
-        return 0
-    return t.message_count if t else 0
-
-
 def test_loop_offset_filter_delay_and_clock(tmp_path: Path, domain: int) -> None:
     make_bag(tmp_path / 'orig', 200, topics=('/a', '/b'))  # bag time 5.000 .. 5.199 s
     play = player(domain, str(tmp_path / 'orig'), '--loop', '--start-offset', '0.1', '--topics', '/a',
@@ -178,7 +169,7 @@ def test_loop_offset_filter_delay_and_clock(tmp_path: Path, domain: int) -> None
     try:
         rec.wait_line('recording ')
         deadline = time.monotonic() + 60
-        while recorded(tmp_path / 'copy', '/a') < 250:  # 2.5 loops
+        while recorded_count(tmp_path / 'copy', '/a') < 250:  # 2.5 loops
             assert time.monotonic() < deadline and play.p.poll() is None, (play.err, rec.err)
             time.sleep(0.05)
         assert play.stop() == 0

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from fault_helpers import wait_for
 from mcap.reader import make_reader
 from nodes_util import (
     PUBLISHER,
@@ -23,6 +24,7 @@ from nodes_util import (
 )
 
 from hadamard_contact_ros.bag import bag_info, read_messages, type_hash
+from hadamard_contact_ros.experiment.sides import recorded_count
 from hadamard_contact_ros.ros.qos import LOOP
 
 pytestmark = pytest.mark.graph  # real node processes over DDS
@@ -155,7 +157,9 @@ def test_sigint_mid_run_closes_a_complete_bag(tmp_path: Path, domain: int) -> No
                            env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         rec.wait_line('recording ')
-        _wait_recorded(tmp_path / 'stopped', '/a', 200, pub)  # mid-run: the bag has some, the publisher goes on
+        wait_for(lambda: recorded_count(tmp_path / 'stopped', '/a') >= 200, 300.0, '200 recorded messages of /a',
+                 pub)
+        assert pub.poll() is None  # mid-run: the bag has some, the publisher goes on
         code = rec.stop()
     finally:
         stop_gently(pub)
@@ -168,21 +172,6 @@ def test_sigint_mid_run_closes_a_complete_bag(tmp_path: Path, domain: int) -> No
     meta = yaml.safe_load((tmp_path / 'stopped' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['message_count'] == len(got)  # closed: metadata.yaml matches the data
 
-
-def _wait_recorded(bag: Path, topic: str, n: int, pub: subprocess.Popen, timeout: float = 300.0) -> None:
-    """Until the bag being recorded holds ``n`` messages of ``topic`` (its ``metadata.yaml``, re-written at
-    every flush); ``timeout`` is a guard for a loaded machine, and the publisher must still be running."""
-    end = time.monotonic() + timeout
-    while True:
-        assert pub.poll() is None, 'the publisher ended before the stop'
-        try:
-            t = bag_info(bag).topics.get(topic)
-        except Exception:  # noqa: BLE001 - a read that meets a flush in progress
-            t = None
-        if t is not None and t.message_count >= n:
-            return
-        assert time.monotonic() < end, f'fewer than {n} messages of {topic} in {bag} after {timeout:g} s'
-        time.sleep(0.05)
 
 
 def test_clock_time_from_cdr_in_both_byte_orders() -> None:
