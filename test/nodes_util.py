@@ -52,30 +52,25 @@ class Proc:
                 sink.append(line.rstrip('\n'))
                 self._cv.notify_all()
 
-    def wait_line(self, prefix: str, timeout: float = 60.0) -> str:
-        """The first line of stdout that starts with ``prefix``; ``timeout`` is a guard for a loaded machine."""
+    def _wait(self, sink: list[str], match: Callable[[str], bool], what: str, timeout: float) -> str:
         end = time.monotonic() + timeout
         with self._cv:
             while True:
-                for line in self.lines:
-                    if line.startswith(prefix):
+                for line in sink:
+                    if match(line):
                         return line
                 if self.p.poll() is not None or time.monotonic() > end:
-                    raise AssertionError(f'no line {prefix!r}; rc={self.p.poll()} stdout={self.lines} '
+                    raise AssertionError(f'no {what}; rc={self.p.poll()} stdout={self.lines[-20:]} '
                                          f'stderr={self.err[-20:]}')
                 self._cv.wait(0.05)
 
+    def wait_line(self, prefix: str, timeout: float = 60.0) -> str:
+        """The first line of stdout that starts with ``prefix``; ``timeout`` is a guard for a loaded machine."""
+        return self._wait(self.lines, lambda line: line.startswith(prefix), f'line {prefix!r}', timeout)
+
     def wait_log(self, text: str, timeout: float = 60.0) -> str:
         """The first line of stderr (a node's log) that contains ``text``; ``timeout`` is a guard."""
-        end = time.monotonic() + timeout
-        with self._cv:
-            while True:
-                for line in self.err:
-                    if text in line:
-                        return line
-                if self.p.poll() is not None or time.monotonic() > end:
-                    raise AssertionError(f'no log line with {text!r}; rc={self.p.poll()} stderr={self.err[-20:]}')
-                self._cv.wait(0.05)
+        return self._wait(self.err, lambda line: text in line, f'log line with {text!r}', timeout)
 
     def stop(self, grace: float = 60.0) -> int:
         """SIGINT, then SIGKILL after ``grace`` s (a guard for a loaded machine); returns the exit code."""

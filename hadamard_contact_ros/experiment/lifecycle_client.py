@@ -7,6 +7,15 @@ Every call goes to all the named nodes at once and is waited for until a deadlin
 ``start_timeout``); a node that answers ``success: false`` or does not answer in time raises
 :class:`ExperimentError` naming it (and, through ``reason``, the line its log gives for it); ``check`` is
 called while waiting, so a node process that dies meanwhile stops the wait at once.
+
+A response can be lost on the way back. rmw_fastrtps sends a service's response only to a client whose
+response reader the service has matched, and waits 100 ms for that match; a call made as soon as the
+client sees the service (each side of a DDS connection matches on its own) can find the service's side not
+yet matched on a busy machine, and the node logs ``failed to send response (timeout): client will not
+receive response``. So an answer later than :data:`ASK_AGAIN_S` is asked for again: an idempotent request
+(``get_state``, ``ready``, ``set_parameters``) is sent again, and a transition, which must not be
+triggered twice, is checked with ``get_state``: the node has answered once it is in the transition's goal
+state.
 """
 
 from __future__ import annotations
@@ -35,8 +44,18 @@ TRANSITIONS = {'configure': (Transition.TRANSITION_CONFIGURE, 'inactive'),
 """Transition name -> (id, the state it leads to)."""
 
 
+ASK_AGAIN_S = 1.0
+"""An answer not there this long after the request (s) is asked for again, and again every as long.
+A node answers within milliseconds when its response is not lost; the value only bounds the time a lost one
+costs, so no speed of the machine makes an answer wrong."""
+
+
 def _nothing() -> None:
     return None
+
+
+def _same(result: Any) -> Any:
+    return result
 
 
 class LifecycleClient:
@@ -92,23 +111,56 @@ class LifecycleClient:
             raise ExperimentError(f'node {n} did not offer /{n}/{name} within start_timeout {timeout:g} s')
 
     def call_all(self, nodes: Sequence[str], service: str, srv_type: type, request: Callable[[str], Any],
-                 timeout: float, what: str) -> dict[str, Any]:
+                 timeout: float, what: str, ask_again: Callable[[str], tuple[Any, Callable[[Any], Any]]] | None = None,
+                 last_heard: Callable[[str], str] = lambda node: '') -> dict[str, Any]:
         """Call ``/<node>/<service>`` on every node at once (each once its service is there); the responses.
-        Raises naming the nodes that did not answer within ``timeout``."""
+
+        A node whose answer is later than :data:`ASK_AGAIN_S` is asked again, and again every as long:
+        ``ask_again(node)`` gives a future and what its result means (the response, or None for "not yet");
+        by default the same request is sent again. Raises naming the nodes that did not answer within
+        ``timeout`` (with ``last_heard(node)`` if it says something)."""
         deadline = time.monotonic() + timeout
         clients = {n: self._client(n, service, srv_type) for n in nodes}
         if not self._spin_until(lambda: all(c.service_is_ready() for c in clients.values()), deadline):
             missing = [n for n, c in clients.items() if not c.service_is_ready()]
             raise ExperimentError(f'{self._named(missing)} did not {what} within start_timeout {timeout:g} s '
                                   f'(no /{missing[0]}/{service} service)')
-        futures = {n: c.call_async(request(n)) for n, c in clients.items()}
-        if not self._spin_until(lambda: all(f.done() for f in futures.values()), deadline):
-            missing = [n for n, f in futures.items() if not f.done()]
-            for f in futures.values():
-                f.cancel()
-            raise ExperimentError(f'{self._named(missing)} did not {what} within start_timeout {timeout:g} s '
-                                  f'(no answer from /{missing[0]}/{service})')
-        return {n: f.result() for n, f in futures.items()}
+        again = ask_again or (lambda n: (clients[n].call_async(request(n)), _same))
+        asked: dict[str, list[tuple[Any, Callable[[Any], Any]]]] = {
+            n: [(c.call_async(request(n)), _same)] for n, c in clients.items()}
+        answers: dict[str, Any] = {}
+        next_ask = time.monotonic() + ASK_AGAIN_S
+
+        def settled() -> bool:
+            nonlocal next_ask
+            for n, futures in asked.items():
+                for f, means in [x for x in futures if x[0].done()]:
+                    futures.remove((f, means))
+                    meant = means(f.result()) if f.result() is not None and n not in answers else None
+                    if meant is not None:
+                        answers[n] = meant
+            if len(answers) == len(asked):
+                return True
+            if time.monotonic() >= next_ask:
+                for n in asked:
+                    if n not in answers:
+                        asked[n].append(again(n))
+                next_ask = time.monotonic() + ASK_AGAIN_S
+            return False
+
+        try:
+            if not self._spin_until(settled, deadline):
+                missing = [n for n in nodes if n not in answers]
+                heard = last_heard(missing[0])
+                raise ExperimentError(f'{self._named(missing)} did not {what} within start_timeout {timeout:g} s '
+                                      f'(no answer from /{missing[0]}/{service}' +
+                                      (f'; {heard})' if heard else ')'))
+        finally:
+            for futures in asked.values():
+                for f, _ in futures:
+                    if not f.done():
+                        f.cancel()
+        return {n: answers[n] for n in nodes}
 
     @staticmethod
     def _named(nodes: Sequence[str]) -> str:
@@ -120,9 +172,20 @@ class LifecycleClient:
         tid, goal = TRANSITIONS[transition]
         if not nodes:
             return
+        seen: dict[str, str] = {}
+
+        def arrived(node: str, state: Any) -> ChangeState.Response | None:
+            seen[node] = state.current_state.label
+            return ChangeState.Response(success=True) if seen[node] == goal else None
+
+        def check(node: str) -> tuple[Any, Callable[[Any], Any]]:
+            future = self._client(node, 'get_state', GetState).call_async(GetState.Request())
+            return future, lambda state: arrived(node, state)
+
         answers = self.call_all(nodes, 'change_state', ChangeState,
                                 lambda n: ChangeState.Request(transition=Transition(id=tid)), timeout,
-                                f'{transition} (reach {goal})')
+                                f'{transition} (reach {goal})', ask_again=check,
+                                last_heard=lambda n: f'its get_state says {seen[n]}' if n in seen else '')
         failed = [n for n, r in answers.items() if not r.success]
         if failed:
             why = self.reason(failed[0])

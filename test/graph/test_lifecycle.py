@@ -21,6 +21,7 @@ from hadamard_contact_ros.experiment.errors import ExperimentError
 
 rclpy = pytest.importorskip('rclpy')
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from lifecycle_msgs.srv import ChangeState, GetState  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from hadamard_contact_ros.experiment.lifecycle_client import LifecycleClient  # noqa: E402
@@ -154,6 +155,56 @@ def test_client_errors_name_the_node(domain):
     with LifecycleClient(domain, 'lifecycle_test') as client:
         with pytest.raises(ExperimentError, match='node nobody did not configure .* within start_timeout 1 s'):
             client.change_state(['nobody'], 'configure', 1.0)
+
+
+def _lossy(domain: int, *args: str) -> Proc:
+    node = Proc([PY, str(ROOT / 'test' / 'helpers' / 'lossy_lifecycle.py'), *args], ros_env(domain))
+    node.wait_line('ready')
+    return node
+
+
+def test_a_lost_transition_response_is_checked_with_get_state(domain):
+    """The node configures but its ``change_state`` response never comes (nor the first ``get_state``
+    response after it): the client asks ``get_state`` again until it answers, sees the node inactive, and
+    the transition succeeds (without asking again, the client waits for the lost response until
+    ``start_timeout`` and names the node)."""
+    node = _lossy(domain, '--lose', 'change_state', 'get_state')
+    try:
+        with LifecycleClient(domain, 'lifecycle_test') as client:
+            client.connect(['lossy'], [('change_state', ChangeState), ('get_state', GetState)], 60)
+            client.change_state(['lossy'], 'configure', 60)
+            assert client.states(['lossy'], 60) == {'lossy': 'inactive'}
+        node.wait_line('lost the response of change_state')
+        node.wait_line('lost the response of get_state')
+    finally:
+        assert node.stop() == 0, node.err[-5:]
+
+
+def test_a_lost_response_of_a_failed_transition_is_not_taken_for_success(domain):
+    """``configure`` fails and its response is lost: ``get_state`` keeps saying unconfigured, so the client
+    names the node at ``start_timeout`` with the state it last heard, instead of taking it for configured."""
+    node = _lossy(domain, '--lose', 'change_state', '--fail-configure')
+    try:
+        with LifecycleClient(domain, 'lifecycle_test') as client:
+            client.connect(['lossy'], [('change_state', ChangeState), ('get_state', GetState)], 60)
+            with pytest.raises(ExperimentError, match=r'node lossy did not configure \(reach inactive\) within '
+                               r'start_timeout 15 s \(no answer from /lossy/change_state; its get_state says '
+                               r'unconfigured\)'):
+                client.change_state(['lossy'], 'configure', 15)
+        node.wait_line('lost the response of change_state')
+    finally:
+        assert node.stop() == 0, node.err[-5:]
+
+
+def test_a_lost_get_state_response_is_asked_for_again(domain):
+    """An idempotent request (``get_state``) whose response is lost is sent again."""
+    node = _lossy(domain, '--lose', 'get_state')
+    try:
+        with LifecycleClient(domain, 'lifecycle_test') as client:
+            assert client.states(['lossy'], 60) == {'lossy': 'unconfigured'}
+        node.wait_line('lost the response of get_state')
+    finally:
+        assert node.stop() == 0, node.err[-5:]
 
 
 def test_free_running_plants_take_their_first_step_together(tmp_path):
