@@ -19,6 +19,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
+from hadamard_contact_ros.experiment.lifecycle_client import ASK_AGAIN_S
 from hadamard_contact_ros.ros import qos
 
 
@@ -177,10 +178,17 @@ class DomainClient:
         cli = self.connect(node, timeout)
         req = SetParameters.Request()
         req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
-        fut = cli.call_async(req)
-        self.executor.spin_until_future_complete(fut, timeout_sec=timeout)
-        assert fut.done(), f'no answer from /{node}/set_parameters'
-        return fut.result().results
+        end = time.monotonic() + timeout
+        futures = []
+        while not any(f.done() for f in futures):  # a lost response is asked for again (lifecycle_client)
+            assert time.monotonic() < end, f'no answer from /{node}/set_parameters'
+            futures.append(cli.call_async(req))
+            self.executor.spin_until_future_complete(futures[-1], timeout_sec=ASK_AGAIN_S)
+        answer = next(f for f in futures if f.done()).result()
+        for f in futures:
+            if not f.done():
+                f.cancel()
+        return answer.results
 
     def close(self) -> None:
         self.executor.shutdown(timeout_sec=1.0)
