@@ -53,6 +53,17 @@ class ManagedNode(LifecycleNode):
         self.rejects = ThrottledLog(self.get_logger())
         keep_demoting(self)  # (threads Fast DDS starts later, too)
 
+    def destroy_node(self) -> None:
+        """Destroy the node and then its lifecycle state machine.
+
+        rclpy's ``LifecycleNode`` leaves the state machine, which holds the rcl node, to the garbage
+        collector, so the process's DDS participant outlived ``rclpy.shutdown``. C++'s static destructors
+        then destroyed it at the exit, after Python's own finalization had stopped faulthandler. That raced
+        the rmw graph thread still taking from it (a segfault in 3 of 93 per-side runs at ``--realtime 80``),
+        or hung with no teardown deadline left (docs/lifecycle.md)."""
+        super().destroy_node()
+        self._state_machine.destroy_when_not_in_use()
+
     # -- to be provided by subclasses -------------------------------------------------------------
     def configure(self) -> None:
         """Declare parameters, create publishers and subscriptions; raise :class:`ParameterError`."""

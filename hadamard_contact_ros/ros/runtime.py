@@ -38,7 +38,7 @@ from rclpy.utilities import remove_ros_args
 from hadamard_contact_ros.params.errors import ParameterError
 from hadamard_contact_ros.params.spec import help_text
 from hadamard_contact_ros.ros import lifeline, managed
-from hadamard_contact_ros.ros.middleware import use_profiles
+from hadamard_contact_ros.ros.middleware import participant_threads, use_profiles
 
 NodeFactory = Callable[..., Node]
 
@@ -126,7 +126,8 @@ fails is seen at most 2 ms later."""
 def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 0.1,
                latch: _SignalLatch | None = None, drain_timeout: float = 2.0, deadline: bool = False) -> int:
     """Spin until every node that can finish is done, or until shutdown. Returns the exit code. With
-    ``deadline`` (a node process's own main), the teardown after the acknowledgements has :data:`TEARDOWN_S`."""
+    ``deadline`` (a node process's own main), the teardown after the acknowledgements has :data:`TEARDOWN_S`,
+    and a DDS participant still alive after it is named on stderr (:func:`.middleware.participant_threads`)."""
     executor = make_executor(executor_kind)
     for n in nodes:
         executor.add_node(n)
@@ -171,6 +172,11 @@ def spin_nodes(nodes: Sequence[Node], executor_kind: str, spin_timeout: float = 
     for n in nodes:
         n.destroy_node()
     rclpy.try_shutdown()
+    left = participant_threads() if deadline else []  # (a process's own main: its only participant)
+    if left:
+        print(f'warning: the DDS participant outlived rclpy.shutdown ({", ".join(left)} still running): a node '
+              f'was not destroyed, and the exit destroys the participant without a teardown deadline',
+              file=sys.stderr, flush=True)
     return code
 
 
@@ -257,6 +263,7 @@ def run(factories: Sequence[NodeFactory], argv: Sequence[str] | None = None, pro
     """Create the nodes from ``factories`` in one process and spin them; see the module doc."""
     argv = list(sys.argv if argv is None else argv)
     prog = prog or os.path.basename(argv[0] if argv else 'node')
+    faulthandler.enable()  # a crash in C code (rcl, Fast DDS) leaves every thread's Python stack in the log
     lifeline.watch()
     use_profiles()
     latch = None

@@ -111,6 +111,22 @@ def test_free_running_under_sched_fifo_runs_to_its_end_with_a_complete_bag(tmp_p
     assert metrics['complete'] is True
 
 
+@pytest.mark.graph
+@pytest.mark.parametrize('processes', ['per-node', 'per-side'])
+def test_no_node_process_leaves_its_dds_participant_to_the_exit(tmp_path, processes):
+    """Every node process destroys its DDS participant before it exits (the runtime names one still alive on
+    stderr). A managed node's lifecycle state machine held the rcl node, so the participant was left to
+    C++'s static destructors at the exit: a segfault there in 3 of 93 per-side runs, and a hang with no
+    teardown deadline left."""
+    out = tmp_path / 'run'
+    r = run_experiment(B.__name__, '--processes', processes, '--duration', '0.2', '--out', str(out))
+    assert r.returncode == 0, r.stdout + r.stderr
+    logs = {log.stem: log.read_text() for log in (out / 'logs').glob('*.log')}
+    assert 'bag_recorder' in logs and len(logs) == {'per-node': 6, 'per-side': 3}[processes], sorted(logs)
+    left = {name: text[-500:] for name, text in logs.items() if 'outlived rclpy.shutdown' in text}
+    assert left == {}
+
+
 def test_compose_refuses_an_unknown_node_with_one_line():
     r = subprocess.run([str(Path(sys.executable).parent / 'compose'), '--nodes', 'master_plant,bogus'],
                        capture_output=True, text=True, timeout=60, cwd=REPO)
