@@ -5,7 +5,8 @@ Free-running, per run and plant (the plants' own timing summaries, ``run.json`` 
 the stale share (steps that had no fresh value of some input), the step period median / p99 / max, the
 periods the clock skipped, the loop latency (the master's state sent -> the command computed from it
 applied; the slave's state -> the environment's force) and how far apart the two plants' first periods
-were. Lockstep, per round: steps/s of the graph with the recorder and the floor measured right before it
+were; and the CPU the run's node processes used, in cores (their CPU seconds over the run's duration, start-up
+included), beside the machine's CPU count. Lockstep, per round: steps/s of the graph with the recorder and the floor measured right before it
 (:mod:`bench.pingpong`: a cross-process JointState ping-pong, reliable, depth 10), their ratio; medians
 over the rounds at the end.
 
@@ -22,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import statistics
 import sys
@@ -40,23 +42,36 @@ def graph_run(processes: str, timing: str, duration: float, sets: list[str], nic
               realtime: int = 0, probe_wakeup: bool = True) -> dict:
     """One run of the bilateral graph with the recorder; the run summary (``run.json``). Free-running with
     ``probe_wakeup``, the machine's own wake-up lateness (:class:`bench.wakeup.Probe`) is measured beside
-    it, under ``wakeup``."""
+    it, under ``wakeup``. A run that fails keeps its directory (the logs) and says where. ``cpu_cores``: the CPU seconds of the run's node processes (the runner's children,
+    reaped before the probe's) per second of ``duration``."""
     from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG
     from hadamard_contact_ros.experiment import bilateral as B
     out = Path(tempfile.mkdtemp(prefix=f'hcr-free-{processes}-'))
     every = [f'**.duration={duration!r}'] + [f'{n}.timing={timing}' for n in B.PLANTS + B.RESPONDERS]
     probe = wakeup.Probe().start() if timing == 'free_running' and probe_wakeup else None
     try:
+        before = children_cpu_s()
         s = B.run_graph(DEFAULT_CONFIG, 'modal', every + list(sets), out / 'run', 'mcap', processes, 'events',
                         timeout=duration * 5 + 120, nice=nice, realtime=realtime)
+        s['cpu_cores'] = (children_cpu_s() - before) / duration
         if probe is not None:
             s['wakeup'] = probe.result()
+    except BaseException:
+        print(f'the run failed; its logs are kept in {out / "run" / "logs"}', file=sys.stderr, flush=True)
+        raise
+    else:
+        shutil.rmtree(out, ignore_errors=True)
     finally:
         if probe is not None:
             probe.stop()
-        shutil.rmtree(out, ignore_errors=True)
     s['load_avg'] = os.getloadavg()[0]
     return s
+
+
+def children_cpu_s() -> float:
+    """User and system CPU seconds of this process's children that have ended and been waited for."""
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
 
 
 def free_figures(s: dict) -> dict:
@@ -79,6 +94,7 @@ def free_figures(s: dict) -> dict:
                      'period_ms': t['period_ms'], 'skipped_periods': t.get('skipped_periods'),
                      'latency_ms': lat, 'first_tick_ns': t.get('first_tick_ns'), 'cpu_s': t.get('cpu_s')}
     ticks = [p['first_tick_ns'] for p in per.values() if p['first_tick_ns'] is not None]
+    probe = s.get('wakeup')
     return {'plants': per, 'stale_percent': max(p['stale_percent'] for p in per.values()),
             'stale_percent_after_start': max(p['stale_percent_after_start'] for p in per.values()),
             'loop_closed_at_step': max(p['loop_closed_at_step'] for p in per.values()),
@@ -87,29 +103,29 @@ def free_figures(s: dict) -> dict:
             'period_max_ms': max(p['period_ms']['max'] for p in per.values()),
             'start_skew_ms': (max(ticks) - min(ticks)) / 1e6 if len(ticks) == len(per) else None,
             'latency_command_ms': per['master_plant']['latency_ms'].get('command'),
-            'wakeup_max_ms': (s.get('wakeup') or {}).get('max_ms'), 'wakeup_policy': (s.get('wakeup') or {}).get('policy'),
-            'wakeup_over_1ms': (None if s.get('wakeup') is None else
-                                sum(c['over_1ms'] for c in s['wakeup']['cpus'])),
+            'wakeup_max_ms': None if probe is None else probe['max_ms'],
+            'wakeup_policy': None if probe is None else probe['policy'],
+            'wakeup_over_1ms': None if probe is None else sum(c['over_1ms'] for c in probe['cpus']),
             'long_periods': sum(p['long_periods'] for p in per.values()),
-            'long_periods_in_machine_stalls': (None if s.get('wakeup') is None else
+            'long_periods_in_machine_stalls': (None if probe is None else
                                                sum(p['long_periods_in_machine_stalls'] for p in per.values())),
-            'load_avg': s['load_avg']}
+            'cpu_cores': s.get('cpu_cores'), 'cpus': os.cpu_count(), 'load_avg': s['load_avg']}
 
 
 def free_line(mode: str, f: dict) -> str:
     lat = f['latency_command_ms'] or {}
-    num = lambda v, fmt='.3f': 'n/a' if v is None else format(v, fmt)  # noqa: E731
     return (f"  free-running {mode:8s}: stale {f['stale_percent']:.2f} % (master "
             f"{f['plants']['master_plant']['stale_percent']:.2f}, slave {f['plants']['slave_plant']['stale_percent']:.2f}), "
             f"{f['stale_percent_after_start']:.2f} % after the loop closed (step {f['loop_closed_at_step']}); "
             f"period median {f['period_median_ms']:.3f} p99 {f['period_p99_ms']:.3f} max {f['period_max_ms']:.2f} ms; "
             f"skipped {sum(p['skipped_periods'] or 0 for p in f['plants'].values())}; master loop latency median "
-            f"{num(lat.get('median'))} p99 {num(lat.get('p99'))} max {num(lat.get('max'))} ms; start skew "
-            f"{num(f['start_skew_ms'], '.2f')} ms; {stalls(f)} (load {f['load_avg']:.1f})")
+            f"{fmt(lat.get('median'), '.3f')} p99 {fmt(lat.get('p99'), '.3f')} max {fmt(lat.get('max'), '.3f')} ms; "
+            f"start skew {fmt(f['start_skew_ms'])} ms; {stalls(f)}; node processes' CPU {fmt(f.get('cpu_cores'))} "
+            f"cores of {f.get('cpus')} (load {f['load_avg']:.1f})")
 
 
-def fmt(v: float | None) -> str:
-    return 'n/a' if v is None else f'{v:.2f}'
+def fmt(v: float | None, spec: str = '.2f') -> str:
+    return 'n/a' if v is None else format(v, spec)
 
 
 def stall_total(fs: list[dict]) -> str:
@@ -201,7 +217,7 @@ def main(argv=None) -> int:
     summary: dict = {'free_running': {}, 'lockstep': {}, 'targets': TARGETS}
     for mode in modes:
         m = {k: medians(free[mode], (k,)) for k in ('stale_percent', 'stale_percent_after_start', 'period_median_ms', 'period_p99_ms',
-                                                     'period_max_ms', 'start_skew_ms', 'wakeup_max_ms')}
+                                                     'period_max_ms', 'start_skew_ms', 'wakeup_max_ms', 'cpu_cores')}
         m.update({f'latency_{q}_ms': medians(free[mode], ('latency_command_ms', q)) for q in ('median', 'p99', 'max')})
         summary['free_running'][mode] = m
         print(f"  free-running {mode:13s}: stale {m['stale_percent']:.2f} % (target < 1; "
@@ -209,7 +225,7 @@ def main(argv=None) -> int:
               f"{m['period_median_ms']:.3f} p99 {m['period_p99_ms']:.3f} (<= 1.5) max {m['period_max_ms']:.2f} "
               f"(<= 10) ms, the machine's own wake-up max {fmt(m['wakeup_max_ms'])} ms beside it; master loop "
               f"latency median {m['latency_median_ms']} p99 {m['latency_p99_ms']} max {m['latency_max_ms']} ms; "
-              f"{stall_total(free[mode])}")
+              f"{stall_total(free[mode])}; node processes' CPU {fmt(m['cpu_cores'])} cores")
     if lock:
         floor = medians(lock, ('floor_round_trips_per_s',))
         summary['lockstep']['floor_round_trips_per_s'] = floor
