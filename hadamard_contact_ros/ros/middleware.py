@@ -13,6 +13,8 @@ import os
 from collections.abc import MutableMapping
 from pathlib import Path
 
+from hadamard_contact_ros.ros.realtime import threads
+
 PROFILES_VAR = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 PROFILES = Path(__file__).with_name('fastdds_profiles.xml')
 
@@ -34,16 +36,4 @@ def participant_threads(task_dir: Path = Path('/proc/self/task')) -> list[str]:
     After ``rclpy.shutdown`` with every node destroyed there is none: the participant goes with the last
     node. One left means something still holds an rcl node, and the participant would be destroyed by
     C++'s static destructors at the exit, where no teardown deadline or crash dump works any more."""
-    names = []
-    try:
-        tasks = list(task_dir.iterdir())
-    except OSError:
-        return []
-    for task in tasks:
-        try:
-            name = (task / 'comm').read_text().strip()
-        except OSError:
-            continue
-        if name.startswith(PARTICIPANT_THREAD):
-            names.append(name)
-    return sorted(names)
+    return sorted(name for _, name in threads(task_dir) if name.startswith(PARTICIPANT_THREAD))

@@ -36,6 +36,22 @@ def realtime_priority() -> int:
     return int(os.sched_getparam(0).sched_priority)
 
 
+def threads(task_dir: Path = Path('/proc/self/task')) -> list[tuple[int, str]]:
+    """The calling process's threads as (thread id, ``comm`` name), from ``task_dir`` (Linux; [] without it).
+    A thread that ended while it was read is left out."""
+    try:
+        tasks = list(task_dir.iterdir())
+    except OSError:
+        return []
+    found = []
+    for task in tasks:
+        try:
+            found.append((int(task.name), (task / 'comm').read_text().strip()))
+        except (OSError, ValueError):
+            continue
+    return found
+
+
 def demote_helper_threads(task_dir: Path = Path('/proc/self/task')) -> list[str]:
     """Put this process's :data:`HELPER_PREFIXES` threads under ``SCHED_OTHER``; their names.
 
@@ -43,14 +59,12 @@ def demote_helper_threads(task_dir: Path = Path('/proc/self/task')) -> list[str]
     if realtime_priority() == 0:
         return []
     demoted = []
-    for task in task_dir.iterdir():
+    for tid, name in threads(task_dir):
         try:
-            name = (task / 'comm').read_text().strip()
-            tid = int(task.name)
             if name.startswith(HELPER_PREFIXES) and os.sched_getscheduler(tid) != os.SCHED_OTHER:
                 os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
                 demoted.append(name)
-        except (OSError, ValueError):
+        except OSError:  # it ended meanwhile
             continue
     return demoted
 
