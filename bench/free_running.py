@@ -5,10 +5,10 @@ Free-running, per run and plant (the plants' own timing summaries, ``run.json`` 
 the stale share (steps that had no fresh value of some input), the step period median / p99 / max, the
 periods the clock skipped, the loop latency (the master's state sent -> the command computed from it
 applied; the slave's state -> the environment's force) and how far apart the two plants' first periods
-were; and the CPU the run's node processes used, in cores (their CPU seconds over the run's duration, start-up
-included), beside the machine's CPU count. Lockstep, per round: steps/s of the graph with the recorder and the floor measured right before it
-(:mod:`bench.pingpong`: a cross-process JointState ping-pong, reliable, depth 10), their ratio; medians
-over the rounds at the end.
+were; and the CPU the run's node processes used, in cores (their CPU seconds over the run's duration,
+start-up included), beside the machine's CPU count. Lockstep, per round: steps/s of the graph with the
+recorder and the floor measured right before it (:mod:`bench.pingpong`: a cross-process JointState
+ping-pong, reliable, depth 10), their ratio; medians over the rounds at the end.
 
     python -m bench.free_running [--duration 60] [--rounds 3] [--processes per-node,per-side,one]
         [--lockstep-duration 5] [--lockstep-processes per-node,per-side,one] [--set NODE.PARAM=VALUE ...]
@@ -42,8 +42,9 @@ def graph_run(processes: str, timing: str, duration: float, sets: list[str], nic
               realtime: int = 0, probe_wakeup: bool = True) -> dict:
     """One run of the bilateral graph with the recorder; the run summary (``run.json``). Free-running with
     ``probe_wakeup``, the machine's own wake-up lateness (:class:`bench.wakeup.Probe`) is measured beside
-    it, under ``wakeup``. A run that fails keeps its directory (the logs) and says where. ``cpu_cores``: the CPU seconds of the run's node processes (the runner's children,
-    reaped before the probe's) per second of ``duration``."""
+    it, under ``wakeup``. ``cpu_cores``: the CPU seconds of the run's node processes (the runner's children,
+    reaped before the probe's) per second of ``duration``. A run that fails keeps its directory (the logs)
+    and says where."""
     from hadamard_contact_ros.bilateral.config import DEFAULT_CONFIG
     from hadamard_contact_ros.experiment import bilateral as B
     out = Path(tempfile.mkdtemp(prefix=f'hcr-free-{processes}-'))

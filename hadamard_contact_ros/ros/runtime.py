@@ -198,8 +198,10 @@ class _TeardownDeadline:
 
 
 teardown_deadline = _TeardownDeadline()
-"""The process's one teardown deadline, armed by :func:`run` on its way out (and in :func:`spin_nodes`);
-it stays armed through the interpreter's own exit, which frees what is left."""
+"""The process's one teardown deadline, armed by :func:`run` on its way out (and in :func:`spin_nodes`).
+It holds until Python's own finalization, which stops faulthandler and with it the watchdog; nothing bounds
+C++'s exit handlers after that, so the DDS participant is gone before (:meth:`.managed.ManagedNode.destroy_node`,
+checked by :func:`.middleware.participant_threads`)."""
 
 
 def wait_for_acks(publishers: Sequence, timeout: float, cancelled: Callable[[], bool] = lambda: False) -> None:
